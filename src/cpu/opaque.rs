@@ -1,0 +1,51 @@
+//! The opaque pass, shared by every strategy: a z-buffer over opaque and
+//! masked geometry with (depth, primitive id) keys, shaded once per pixel
+//! after visibility is known. Its keys hide the translucent fragments behind
+//! it; its colours are the base the translucent result is composited over.
+
+use super::shade::{alpha_at, depth_at, shade, ShadeParams};
+use super::setup::Prepared;
+use super::tiles::Tile;
+use crate::fragment::sort_key;
+use crate::shading::alpha_test;
+
+/// The opaque pass of one tile.
+pub struct OpaqueTile {
+    /// Key of the nearest opaque fragment per pixel (`u64::MAX`: none).
+    pub keys: Vec<u64>,
+    /// Premultiplied RGBA base per pixel: the opaque surface or the background.
+    pub base: Vec<[f32; 4]>,
+    /// Opaque fragments depth tested.
+    pub fragments: u64,
+}
+
+/// Runs the opaque pass over `list` (screen triangles of opaque materials).
+pub fn opaque_tile(prep: &Prepared, tile: &Tile, list: &[u32], params: ShadeParams, background: [f32; 4]) -> OpaqueTile {
+    let n = tile.len();
+    let mut keys = vec![u64::MAX; n];
+    let mut winner = vec![u32::MAX; n];
+    let mut fragments = 0u64;
+    for &s in list {
+        let sub = &prep.subs[s as usize];
+        let mat = &prep.scene.materials[prep.scene.meshes[prep.triangle(sub).mesh as usize].material];
+        let masked = matches!(mat.alpha_mode, crate::scene::AlphaMode::Mask { .. });
+        sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+            fragments += 1;
+            let k = sort_key(depth_at(sub, e), s);
+            let i = tile.local(x, y);
+            if k < keys[i] && (!masked || alpha_test(mat, alpha_at(prep, sub, x, y))) {
+                keys[i] = k;
+                winner[i] = s;
+            }
+        });
+    }
+    let mut base = vec![background; n];
+    for (i, &s) in winner.iter().enumerate() {
+        if s != u32::MAX {
+            let (x, y) = (tile.x0 + i as u32 % tile.width(), tile.y0 + i as u32 / tile.width());
+            let f = shade(prep, &prep.subs[s as usize], x, y, params);
+            base[i] = [f.color[0], f.color[1], f.color[2], 1.0];
+        }
+    }
+    OpaqueTile { keys, base, fragments }
+}

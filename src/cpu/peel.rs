@@ -1,0 +1,78 @@
+//! Depth peeling on the CPU. Each pass re-rasterizes the tile's translucent
+//! triangles and keeps, per pixel, the nearest fragment at or above the
+//! pixel's bound (`composite::peel`): a (depth, primitive id) key, so
+//! coplanar layers are peeled one by one. The peeled fragment is shaded and
+//! composited front to back with the under operator. A tile stops when a
+//! pass peels nothing, or after `max_layers` passes; what is left then is
+//! counted in `left_out`.
+//!
+//! Storage: two key targets per pixel (the bound and the pass's nearest),
+//! 16 bytes per pixel.
+
+use super::opaque::OpaqueTile;
+use super::shade::{depth_at, shade, ShadeParams};
+use super::setup::Prepared;
+use super::tiles::Tile;
+use super::TileOut;
+use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
+use crate::composite::{finish, under, Accum};
+use crate::fragment::sort_key;
+
+/// Peels one tile.
+pub fn peel_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueTile, params: ShadeParams, max_layers: Option<u32>) -> TileOut {
+    let n = tile.len();
+    let mut bound = vec![FIRST_BOUND; n];
+    let mut nearest = vec![u64::MAX; n];
+    let mut acc = vec![Accum::CLEAR; n];
+    let mut fragments = 0u64;
+    let mut layers = 0u32;
+    let mut left_out = 0u64;
+    loop {
+        if max_layers.is_some_and(|k| layers >= k) {
+            break;
+        }
+        nearest.fill(u64::MAX);
+        let mut candidates = 0u64;
+        for &s in list {
+            let sub = &prep.subs[s as usize];
+            sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                let i = tile.local(x, y);
+                let k = sort_key(depth_at(sub, e), s);
+                if is_candidate(k, bound[i], opaque.keys[i]) {
+                    candidates += 1;
+                    nearest[i] = nearest[i].min(k);
+                }
+            });
+        }
+        let mut peeled = 0u64;
+        for i in 0..n {
+            let k = nearest[i];
+            if k == u64::MAX {
+                continue;
+            }
+            peeled += 1;
+            bound[i] = next_bound(k);
+            if acc[i].is_opaque() {
+                continue;
+            }
+            let (x, y) = (tile.x0 + i as u32 % tile.width(), tile.y0 + i as u32 / tile.width());
+            acc[i] = under(acc[i], &shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params));
+        }
+        if peeled == 0 {
+            break;
+        }
+        fragments += peeled;
+        layers += 1;
+        left_out = candidates - peeled;
+        if left_out == 0 {
+            break;
+        }
+    }
+    TileOut {
+        pixels: (0..n).map(|i| finish(acc[i], opaque.base[i])).collect(),
+        fragments: fragments + left_out,
+        bytes: n as u64 * 16,
+        layers,
+        left_out,
+    }
+}

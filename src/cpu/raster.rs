@@ -1,0 +1,184 @@
+//! The CPU rasterizer: fixed-point edge functions with Vulkan/D3D rules.
+//!
+//! 1. Vertices are snapped to 1/256 pixel ([`SUBPIXEL_BITS`] = 8, as
+//!    llvmpipe and most GPUs), edge functions are exact `i64` arithmetic.
+//! 2. Pixel centres are at +0.5. A pixel is covered when its centre is
+//!    inside all three edges, or on an edge that is a top or left edge (the
+//!    top-left rule), so two triangles sharing an edge cover each pixel of
+//!    it exactly once.
+//! 3. Triangles are rasterized per screen tile; a tile's result depends only
+//!    on the triangles binned to it, in list order, so the image is
+//!    bit-identical whatever the thread count.
+
+use glam::Vec3;
+
+/// Sub-pixel precision of snapped vertex coordinates.
+pub const SUBPIXEL_BITS: u32 = 8;
+/// One pixel in fixed point.
+pub const ONE: i64 = 1 << SUBPIXEL_BITS;
+/// Tile edge in pixels.
+pub const TILE: u32 = 32;
+
+/// Snaps a screen coordinate (pixels) to fixed point, rounding to nearest.
+#[inline]
+pub fn snap(v: f32) -> i64 {
+    (v as f64 * ONE as f64).round() as i64
+}
+
+/// A screen triangle ready to rasterize: fixed-point vertices in an order
+/// where the inside of every edge is positive.
+#[derive(Clone, Debug)]
+pub struct ScreenTri {
+    /// Fixed-point x of the vertices.
+    pub x: [i64; 3],
+    /// Fixed-point y of the vertices (y down).
+    pub y: [i64; 3],
+    /// Twice the area in fixed point squared (> 0).
+    pub area: i64,
+    /// Edge bias: 0 for top-left edges, -1 otherwise (`E + bias >= 0` is inside).
+    pub bias: [i64; 3],
+    /// Inclusive pixel bounds, clamped to the viewport.
+    pub x0: u32,
+    /// See `x0`.
+    pub y0: u32,
+    /// See `x0`.
+    pub x1: u32,
+    /// See `x0`.
+    pub y1: u32,
+}
+
+/// `E_ab(p)`: positive on the inside of edge `a -> b` for the orientation
+/// [`ScreenTri`] keeps.
+#[inline]
+fn edge(ax: i64, ay: i64, bx: i64, by: i64, px: i64, py: i64) -> i64 {
+    (px - ax) * (by - ay) - (py - ay) * (bx - ax)
+}
+
+/// Top-left rule for edge `a -> b` in the positive-inside orientation with y
+/// down: a top edge is horizontal with the triangle below it (dx < 0 here),
+/// a left edge goes down the screen (dy > 0 here).
+#[inline]
+fn is_top_left(dx: i64, dy: i64) -> bool {
+    (dy == 0 && dx < 0) || dy > 0
+}
+
+impl ScreenTri {
+    /// Sets up a triangle from fixed-point vertices. Returns the triangle and
+    /// the permutation applied (`order[k]` is the input vertex now at `k`), or
+    /// `None` when it has zero area or covers no pixel centre of the
+    /// `width x height` viewport. `front` tells whether the input order
+    /// was counter-clockwise in normalised device coordinates (y up).
+    pub fn new(x: [i64; 3], y: [i64; 3], width: u32, height: u32) -> Option<(ScreenTri, [usize; 3], bool)> {
+        let a = edge(x[0], y[0], x[1], y[1], x[2], y[2]);
+        if a == 0 {
+            return None;
+        }
+        // With y down, a positive E_01(v2) is counter-clockwise in NDC: front-facing.
+        let front = a > 0;
+        let order = if front { [0, 1, 2] } else { [0, 2, 1] };
+        let x = order.map(|i| x[i]);
+        let y = order.map(|i| y[i]);
+        let mut bias = [0i64; 3];
+        for k in 0..3 {
+            let (a, b) = (k, (k + 1) % 3);
+            bias[k] = if is_top_left(x[b] - x[a], y[b] - y[a]) { 0 } else { -1 };
+        }
+        // Pixel centres (px + 0.5) inside the bounding box.
+        let lo = |v: i64| ((v - ONE / 2 + ONE - 1).div_euclid(ONE)).max(0);
+        let hi = |v: i64, n: u32| ((v - ONE / 2).div_euclid(ONE)).min(n as i64 - 1);
+        let (xmin, xmax) = (*x.iter().min().unwrap(), *x.iter().max().unwrap());
+        let (ymin, ymax) = (*y.iter().min().unwrap(), *y.iter().max().unwrap());
+        let (x0, x1, y0, y1) = (lo(xmin), hi(xmax, width), lo(ymin), hi(ymax, height));
+        if x0 > x1 || y0 > y1 {
+            return None;
+        }
+        let t = ScreenTri { x, y, area: a.abs(), bias, x0: x0 as u32, y0: y0 as u32, x1: x1 as u32, y1: y1 as u32 };
+        Some((t, order, front))
+    }
+
+    /// The three edge functions at the centre of pixel (px, py); edge `k` is
+    /// opposite vertex `(k + 2) % 3`, so `e[1]` weighs vertex 0, `e[2]`
+    /// vertex 1 and `e[0]` vertex 2.
+    #[inline]
+    pub fn edges_at(&self, px: u32, py: u32) -> [i64; 3] {
+        let (cx, cy) = (px as i64 * ONE + ONE / 2, py as i64 * ONE + ONE / 2);
+        let (x, y) = (&self.x, &self.y);
+        [edge(x[0], y[0], x[1], y[1], cx, cy), edge(x[1], y[1], x[2], y[2], cx, cy), edge(x[2], y[2], x[0], y[0], cx, cy)]
+    }
+
+    /// Whether edge values are inside under the top-left rule.
+    #[inline]
+    pub fn inside(&self, e: [i64; 3]) -> bool {
+        e[0] + self.bias[0] >= 0 && e[1] + self.bias[1] >= 0 && e[2] + self.bias[2] >= 0
+    }
+
+    /// Screen-space barycentric weights of the (reordered) vertices.
+    #[inline]
+    pub fn weights(&self, e: [i64; 3]) -> Vec3 {
+        let inv = 1.0 / self.area as f64;
+        let w0 = e[1] as f64 * inv;
+        let w1 = e[2] as f64 * inv;
+        let w2 = e[0] as f64 * inv;
+        Vec3::new(w0 as f32, w1 as f32, w2 as f32)
+    }
+
+    /// Calls `f(px, py, edges)` for every covered pixel inside the inclusive
+    /// rectangle `[rx0, rx1] x [ry0, ry1]`, row by row.
+    #[inline]
+    pub fn raster(&self, rx0: u32, ry0: u32, rx1: u32, ry1: u32, mut f: impl FnMut(u32, u32, [i64; 3])) {
+        let (x0, x1) = (self.x0.max(rx0), self.x1.min(rx1));
+        let (y0, y1) = (self.y0.max(ry0), self.y1.min(ry1));
+        if x0 > x1 || y0 > y1 {
+            return;
+        }
+        // Per-pixel steps of each edge function.
+        let y = &self.y;
+        let step = [(y[1] - y[0]) * ONE, (y[2] - y[1]) * ONE, (y[0] - y[2]) * ONE];
+        for py in y0..=y1 {
+            let mut e = self.edges_at(x0, py);
+            for px in x0..=x1 {
+                if self.inside(e) {
+                    f(px, py, e);
+                }
+                for k in 0..3 {
+                    e[k] += step[k];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cover(t: &ScreenTri, w: u32, h: u32, grid: &mut [u32]) {
+        t.raster(0, 0, w - 1, h - 1, |x, y, _| grid[(y * w + x) as usize] += 1);
+    }
+
+    #[test]
+    fn shared_edge_through_pixel_centres_is_covered_once() {
+        // A square split along its diagonal; edges pass exactly through centres.
+        let (w, h) = (8u32, 8u32);
+        let p = |x: f32, y: f32| (snap(x), snap(y));
+        let quad = [p(0.5, 0.5), p(6.5, 0.5), p(6.5, 6.5), p(0.5, 6.5)];
+        let mut grid = vec![0u32; (w * h) as usize];
+        for tri in [[0, 1, 2], [0, 2, 3]] {
+            let x = tri.map(|i| quad[i].0);
+            let y = tri.map(|i| quad[i].1);
+            let (t, _, _) = ScreenTri::new(x, y, w, h).unwrap();
+            cover(&t, w, h, &mut grid);
+        }
+        assert!(grid.iter().all(|&c| c <= 1), "{grid:?}");
+        // Top-left: the top row and left column of centres are in, bottom and right out.
+        let covered: u32 = grid.iter().sum();
+        assert_eq!(covered, 36);
+        assert_eq!(grid[0], 1);
+        assert_eq!(grid[(6 * w + 6) as usize], 0);
+    }
+
+    #[test]
+    fn zero_area_is_rejected() {
+        assert!(ScreenTri::new([0, 256, 512], [0, 256, 512], 4, 4).is_none());
+    }
+}

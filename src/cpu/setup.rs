@@ -1,0 +1,305 @@
+//! Vertex stage and triangle setup on the CPU: transform to clip space,
+//! homogeneous clipping, facing and culling, per-triangle and per-vertex
+//! lighting (flat and Gouraud), and the screen triangles the rasterizer walks.
+//!
+//! Clipping is Sutherland-Hodgman in homogeneous coordinates against the
+//! near (`z >= 0`) and far (`z <= w`) planes, which makes triangles crossing
+//! the camera plane correct, and against a guard band `|x|, |y| <= G w`
+//! that keeps fixed-point coordinates small; the band lies outside the
+//! viewport, so it changes no coverage. Every clipped vertex carries its
+//! barycentric coordinates in the original triangle, interpolated linearly
+//! in clip space, so attributes are always interpolated from the original
+//! three vertices.
+
+use super::raster::{snap, ScreenTri};
+use crate::scene::{Light, Mesh, Scene, ShadingMode};
+use crate::shading::illumination::{illuminate, Reflectance};
+use crate::shading::interpolate::{orthonormal_tangent, tangent_frame};
+use glam::{Mat4, Vec3, Vec4};
+use rayon::prelude::*;
+
+/// Guard band, in multiples of the viewport's half extent.
+const GUARD: f32 = 4.0;
+
+/// How a triangle is lit.
+#[derive(Clone, Debug)]
+pub enum Lighting {
+    /// Unlit material: colour is the albedo.
+    None,
+    /// Flat: one reflectance for the whole triangle.
+    Flat(Reflectance),
+    /// Gouraud: one per vertex, interpolated in screen space.
+    Gouraud([Reflectance; 3]),
+    /// Phong: lit per fragment.
+    PerFragment,
+}
+
+/// A triangle after setup, indexed by primitive id.
+#[derive(Clone, Debug)]
+pub struct Triangle {
+    /// Mesh index.
+    pub mesh: u32,
+    /// Vertex indices in the mesh.
+    pub verts: [u32; 3],
+    /// Unit face normal, towards the viewer's side when the back face is shown.
+    pub face: Vec3,
+    /// Whether the back face is shown (normals flipped).
+    pub flipped: bool,
+    /// Lighting of this triangle.
+    pub lighting: Lighting,
+}
+
+/// A screen triangle: a rasterizable piece of a (possibly clipped) triangle.
+#[derive(Clone, Debug)]
+pub struct SubTri {
+    /// Edge functions and bounds.
+    pub tri: ScreenTri,
+    /// Primitive id of the original triangle.
+    pub prim: u32,
+    /// Depth (z/w) at the (reordered) vertices.
+    pub z: [f32; 3],
+    /// 1/w at the vertices.
+    pub inv_w: [f32; 3],
+    /// Barycentric coordinates of the vertices in the original triangle.
+    pub lambda: [Vec3; 3],
+}
+
+/// A scene prepared for one view and size.
+pub struct Prepared<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Lights in use (the scene's or the defaults).
+    pub lights: Vec<Light>,
+    /// Eye position.
+    pub eye: Vec3,
+    /// World-to-view matrix.
+    pub view: Mat4,
+    /// Triangles by primitive id.
+    pub tris: Vec<Option<Triangle>>,
+    /// Screen triangles in primitive order.
+    pub subs: Vec<SubTri>,
+    /// For each primitive, the range of its screen triangles in `subs`.
+    pub sub_range: Vec<(u32, u32)>,
+    /// Per mesh: tangents (generated when needed and missing), else `None`.
+    pub tangents: Vec<Option<Vec<Vec4>>>,
+    /// First primitive id of each mesh.
+    pub first_prim: Vec<u32>,
+    /// Viewport width.
+    pub width: u32,
+    /// Viewport height.
+    pub height: u32,
+}
+
+#[derive(Clone, Copy)]
+struct ClipVert {
+    p: Vec4,
+    lambda: Vec3,
+}
+
+fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, dist: impl Fn(Vec4) -> f32) {
+    if poly.iter().all(|v| dist(v.p) >= 0.0) {
+        return;
+    }
+    scratch.clear();
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (da, db) = (dist(a.p), dist(b.p));
+        if da >= 0.0 {
+            scratch.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            scratch.push(ClipVert { p: a.p.lerp(b.p, t), lambda: a.lambda.lerp(b.lambda, t) });
+        }
+    }
+    std::mem::swap(poly, scratch);
+}
+
+/// Tangents for a mesh: from the file, else per-triangle from the UV
+/// derivatives summed per vertex, else `None` (frames are then generated per
+/// fragment from the normal).
+pub fn generate_tangents(mesh: &Mesh) -> Option<Vec<Vec4>> {
+    if let Some(t) = &mesh.tangents {
+        return Some(t.clone());
+    }
+    let uvs = mesh.uvs.as_ref()?;
+    let mut tan = vec![Vec3::ZERO; mesh.positions.len()];
+    let mut bit = vec![Vec3::ZERO; mesh.positions.len()];
+    for t in &mesh.indices {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (e1, e2) = (mesh.positions[b] - mesh.positions[a], mesh.positions[c] - mesh.positions[a]);
+        let (d1, d2) = (uvs[b] - uvs[a], uvs[c] - uvs[a]);
+        let det = d1.x * d2.y - d2.x * d1.y;
+        if det.abs() < 1e-20 {
+            continue;
+        }
+        let r = 1.0 / det;
+        let s = (e1 * d2.y - e2 * d1.y) * r;
+        let u = (e2 * d1.x - e1 * d2.x) * r;
+        for i in [a, b, c] {
+            tan[i] += s;
+            bit[i] += u;
+        }
+    }
+    Some(
+        tan.iter()
+            .zip(&bit)
+            .zip(&mesh.normals)
+            .map(|((t, b), n)| {
+                let (t, _) = tangent_frame(*n, *t, 1.0);
+                let t = if t.is_finite() { t } else { orthonormal_tangent(*n) };
+                let sign = if n.cross(t).dot(*b) < 0.0 { -1.0 } else { 1.0 };
+                t.extend(sign)
+            })
+            .collect(),
+    )
+}
+
+impl<'a> Prepared<'a> {
+    /// Runs the vertex stage and triangle setup. `shading` overrides the
+    /// materials' shading modes.
+    pub fn new(scene: &'a Scene, width: u32, height: u32, shading: Option<ShadingMode>) -> Prepared<'a> {
+        let cam = scene.camera_or_framing();
+        let view = cam.view();
+        let vp = cam.projection(width as f32 / height as f32) * view;
+        let lights = if scene.lights.is_empty() { Scene::default_lights() } else { scene.lights.clone() };
+        let tangents: Vec<_> = scene
+            .meshes
+            .iter()
+            .map(|m| if scene.materials[m.material].illumination.is_anisotropic() { generate_tangents(m) } else { None })
+            .collect();
+        let mut first_prim = Vec::with_capacity(scene.meshes.len());
+        let mut jobs = Vec::with_capacity(scene.triangle_count());
+        for (mi, m) in scene.meshes.iter().enumerate() {
+            first_prim.push(jobs.len() as u32);
+            jobs.extend((0..m.indices.len()).map(|ti| (mi as u32, ti as u32)));
+        }
+        let ctx = SetupCtx { scene, vp, eye: cam.eye, lights: &lights, tangents: &tangents, width, height, shading };
+        let per_tri: Vec<(Option<Triangle>, Vec<SubTri>)> =
+            jobs.par_iter().enumerate().map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti)).collect();
+        let mut tris = Vec::with_capacity(per_tri.len());
+        let mut subs = Vec::new();
+        let mut sub_range = Vec::with_capacity(per_tri.len());
+        for (t, s) in per_tri {
+            let start = subs.len() as u32;
+            subs.extend(s);
+            sub_range.push((start, subs.len() as u32));
+            tris.push(t);
+        }
+        Prepared { scene, eye: cam.eye, view, lights, tris, subs, sub_range, tangents, first_prim, width, height }
+    }
+
+    /// The triangle of a screen triangle.
+    #[inline]
+    pub fn triangle(&self, sub: &SubTri) -> &Triangle {
+        self.tris[sub.prim as usize].as_ref().expect("screen triangles exist only for set-up triangles")
+    }
+
+    /// Whether a screen triangle belongs to a translucent material.
+    #[inline]
+    pub fn is_translucent(&self, sub: &SubTri) -> bool {
+        let t = self.triangle(sub);
+        self.scene.materials[self.scene.meshes[t.mesh as usize].material].is_translucent()
+    }
+}
+
+struct SetupCtx<'s> {
+    scene: &'s Scene,
+    vp: Mat4,
+    eye: Vec3,
+    lights: &'s [Light],
+    tangents: &'s [Option<Vec<Vec4>>],
+    width: u32,
+    height: u32,
+    shading: Option<ShadingMode>,
+}
+
+impl SetupCtx<'_> {
+    fn setup(&self, prim: u32, mi: u32, ti: u32) -> (Option<Triangle>, Vec<SubTri>) {
+        let mesh = &self.scene.meshes[mi as usize];
+        let material = &self.scene.materials[mesh.material];
+        let idx = mesh.indices[ti as usize];
+        let pos = idx.map(|i| mesh.positions[i as usize]);
+        let mut poly: Vec<ClipVert> = vec![
+            ClipVert { p: self.vp * pos[0].extend(1.0), lambda: Vec3::X },
+            ClipVert { p: self.vp * pos[1].extend(1.0), lambda: Vec3::Y },
+            ClipVert { p: self.vp * pos[2].extend(1.0), lambda: Vec3::Z },
+        ];
+        let mut scratch = Vec::with_capacity(9);
+        clip_polygon(&mut poly, &mut scratch, |p| p.z);
+        clip_polygon(&mut poly, &mut scratch, |p| p.w - p.z);
+        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w - p.x);
+        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w + p.x);
+        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w - p.y);
+        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w + p.y);
+        if poly.len() < 3 {
+            return (None, Vec::new());
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        // Viewport transform: NDC y up to framebuffer y down, pixel units.
+        let screen: Vec<(i64, i64, f32, f32)> = poly
+            .iter()
+            .map(|v| {
+                let iw = 1.0 / v.p.w;
+                let (nx, ny, nz) = (v.p.x * iw, v.p.y * iw, v.p.z * iw);
+                (snap((nx + 1.0) * 0.5 * w), snap((1.0 - ny) * 0.5 * h), nz.clamp(0.0, 1.0), iw)
+            })
+            .collect();
+        let mut subs = Vec::new();
+        let mut facing: Option<bool> = None;
+        for k in 1..poly.len() - 1 {
+            let vi = [0, k, k + 1];
+            let Some((tri, order, front)) = ScreenTri::new(vi.map(|i| screen[i].0), vi.map(|i| screen[i].1), self.width, self.height) else {
+                continue;
+            };
+            // All pieces of a clipped triangle share its orientation; the first decides.
+            let front = *facing.get_or_insert(front);
+            if !front && !material.double_sided {
+                break;
+            }
+            let v = order.map(|o| vi[o]);
+            subs.push(SubTri {
+                tri,
+                prim,
+                z: v.map(|i| screen[i].2),
+                inv_w: v.map(|i| screen[i].3),
+                lambda: v.map(|i| poly[i].lambda),
+            });
+        }
+        let Some(front) = facing else { return (None, Vec::new()) };
+        if subs.is_empty() {
+            return (None, Vec::new());
+        }
+        let flipped = !front;
+        let sign = if flipped { -1.0 } else { 1.0 };
+        let face = (pos[1] - pos[0]).cross(pos[2] - pos[0]).try_normalize().unwrap_or(Vec3::Z) * sign;
+        let mode = self.shading.unwrap_or(material.shading);
+        let lighting = if material.unlit {
+            Lighting::None
+        } else {
+            let frame = |n: Vec3, vtx: Option<u32>| match (vtx, &self.tangents[mi as usize]) {
+                (Some(i), Some(t)) => {
+                    let t = t[i as usize];
+                    tangent_frame(n, t.truncate(), t.w)
+                }
+                _ => tangent_frame(n, orthonormal_tangent(n), 1.0),
+            };
+            match mode {
+                ShadingMode::Flat => {
+                    let c = (pos[0] + pos[1] + pos[2]) / 3.0;
+                    let v = (self.eye - c).try_normalize().unwrap_or(face);
+                    let (t, b) = frame(face, None);
+                    Lighting::Flat(illuminate(&material.illumination, self.lights, c, face, t, b, v))
+                }
+                ShadingMode::Gouraud => Lighting::Gouraud(std::array::from_fn(|k| {
+                    let n = mesh.normals[idx[k] as usize] * sign;
+                    let v = (self.eye - pos[k]).try_normalize().unwrap_or(n);
+                    let (t, b) = frame(n, Some(idx[k]));
+                    illuminate(&material.illumination, self.lights, pos[k], n, t, b, v)
+                })),
+                ShadingMode::Phong => Lighting::PerFragment,
+            }
+        };
+        (Some(Triangle { mesh: mi, verts: idx, face, flipped, lighting }), subs)
+    }
+}

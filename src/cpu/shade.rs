@@ -1,0 +1,109 @@
+//! The CPU's call into the shared fragment stage: interpolate a screen
+//! triangle's attributes at a pixel and shade them.
+
+use super::setup::{Lighting, Prepared, SubTri};
+use crate::fragment::Fragment;
+use crate::shading::interpolate::{lerp3, perspective_correct, phong_normal, tangent_frame, orthonormal_tangent};
+use crate::shading::opacity::OpacityModel;
+use crate::shading::{illumination::illuminate, make_fragment, path_factor, surface_albedo, surface_radiance, Reflectance};
+use glam::{Vec2, Vec3, Vec4};
+
+/// What the fragment stage needs besides the scene.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadeParams {
+    /// Opacity model.
+    pub opacity: OpacityModel,
+    /// Grazing path-length factor on.
+    pub grazing: bool,
+}
+
+/// Interpolation weights at a pixel: perspective-correct and screen-space,
+/// both in the original triangle, and the depth.
+#[derive(Clone, Copy, Debug)]
+pub struct Weights {
+    /// Perspective-correct barycentrics of the original triangle.
+    pub persp: Vec3,
+    /// Screen-space (affine) barycentrics of the original triangle.
+    pub screen: Vec3,
+    /// Depth z/w.
+    pub depth: f32,
+}
+
+/// Weights of `sub` at pixel (x, y).
+#[inline]
+pub fn weights(sub: &SubTri, x: u32, y: u32) -> Weights {
+    let s = sub.tri.weights(sub.tri.edges_at(x, y));
+    let p = perspective_correct(s, Vec3::from(sub.inv_w));
+    let [l0, l1, l2] = sub.lambda;
+    let depth = (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0);
+    Weights { persp: lerp3(p, l0, l1, l2), screen: lerp3(s, l0, l1, l2), depth }
+}
+
+/// Depth of `sub` at pixel (x, y) (cheap: no attribute work).
+#[inline]
+pub fn depth_at(sub: &SubTri, e: [i64; 3]) -> f32 {
+    let s = sub.tri.weights(e);
+    (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0)
+}
+
+fn uv_and_color(prep: &Prepared, sub: &SubTri, w: Vec3) -> (Vec2, Vec4) {
+    let t = prep.triangle(sub);
+    let m = &prep.scene.meshes[t.mesh as usize];
+    let [a, b, c] = t.verts.map(|i| i as usize);
+    let uv = m.uvs.as_ref().map_or(Vec2::ZERO, |u| lerp3(w, u[a], u[b], u[c]));
+    let col = m.colors.as_ref().map_or(Vec4::ONE, |u| lerp3(w, u[a], u[b], u[c]));
+    (uv, col)
+}
+
+/// Alpha of `sub` at (x, y), for the mask test of the opaque pass.
+pub fn alpha_at(prep: &Prepared, sub: &SubTri, x: u32, y: u32) -> f32 {
+    let w = weights(sub, x, y);
+    let t = prep.triangle(sub);
+    let mat = &prep.scene.materials[prep.scene.meshes[t.mesh as usize].material];
+    let (uv, col) = uv_and_color(prep, sub, w.persp);
+    surface_albedo(mat, &prep.scene.textures, uv, col).w
+}
+
+/// The fragment of `sub` at pixel (x, y).
+pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams) -> Fragment {
+    let w = weights(sub, x, y);
+    let t = prep.triangle(sub);
+    let mesh = &prep.scene.meshes[t.mesh as usize];
+    let mat = &prep.scene.materials[mesh.material];
+    let (uv, col) = uv_and_color(prep, sub, w.persp);
+    let albedo = surface_albedo(mat, &prep.scene.textures, uv, col);
+    let [a, b, c] = t.verts.map(|i| i as usize);
+    let needs_pos = matches!(t.lighting, Lighting::PerFragment) || params.grazing;
+    let pos = if needs_pos { lerp3(w.persp, mesh.positions[a], mesh.positions[b], mesh.positions[c]) } else { Vec3::ZERO };
+    let mut normal = t.face;
+    let refl = match &t.lighting {
+        Lighting::None => Reflectance::default(),
+        Lighting::Flat(r) => *r,
+        Lighting::Gouraud([r0, r1, r2]) => Reflectance {
+            diffuse: lerp3(w.screen, r0.diffuse, r1.diffuse, r2.diffuse),
+            specular: lerp3(w.screen, r0.specular, r1.specular, r2.specular),
+        },
+        Lighting::PerFragment => {
+            let s = if t.flipped { -1.0 } else { 1.0 };
+            let n = phong_normal(w.persp, mesh.normals[a] * s, mesh.normals[b] * s, mesh.normals[c] * s, t.face);
+            normal = n;
+            let (tan, bit) = match &prep.tangents[t.mesh as usize] {
+                Some(tg) => {
+                    let tv = lerp3(w.persp, tg[a], tg[b], tg[c]);
+                    tangent_frame(n, tv.truncate(), tv.w)
+                }
+                None => tangent_frame(n, orthonormal_tangent(n), 1.0),
+            };
+            let v = (prep.eye - pos).try_normalize().unwrap_or(n);
+            illuminate(&mat.illumination, &prep.lights, pos, n, tan, bit, v)
+        }
+    };
+    let radiance = surface_radiance(mat, albedo.truncate(), &refl);
+    let path = if params.grazing {
+        let v = (prep.eye - pos).try_normalize().unwrap_or(normal);
+        path_factor(normal.dot(v))
+    } else {
+        1.0
+    };
+    make_fragment(mat, params.opacity, radiance, albedo.w.clamp(0.0, 1.0), path, w.depth, sub.prim)
+}

@@ -1,0 +1,114 @@
+//! A rendered frame: linear, premultiplied RGBA f32, with what it cost.
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// How long a render took.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timing {
+    /// Wall-clock time of the whole render, milliseconds.
+    pub wall_ms: f64,
+    /// GPU time from timestamp queries, milliseconds, where the back end has them.
+    pub gpu_ms: Option<f64>,
+}
+
+/// Counters of the work a render did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RenderStats {
+    /// Translucent fragments that reached the compositor (after the opaque depth test).
+    pub fragments: u64,
+    /// Opaque fragments that were depth tested.
+    pub opaque_fragments: u64,
+    /// Bytes of per-frame compositing storage (fragment lists, peel targets), at peak.
+    pub peak_bytes: u64,
+    /// Layers composited (peeling passes that produced a fragment).
+    pub layers: u32,
+    /// Translucent fragments that the strategy left out (`peel:K` stopping early).
+    pub left_out: u64,
+}
+
+/// A frame: `width * height` pixels, row-major, top row first, linear
+/// premultiplied RGBA.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixels.
+    pub pixels: Vec<[f32; 4]>,
+    /// Time taken.
+    pub timing: Timing,
+    /// Work done.
+    pub stats: RenderStats,
+}
+
+/// Linear to sRGB transfer function, input clamped to [0, 1].
+pub fn linear_to_srgb(x: f32) -> f32 {
+    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// sRGB to linear transfer function.
+pub fn srgb_to_linear(x: f32) -> f32 {
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+impl Frame {
+    /// A frame filled with one colour.
+    pub fn filled(width: u32, height: u32, rgba: [f32; 4]) -> Frame {
+        Frame {
+            width,
+            height,
+            pixels: vec![rgba; width as usize * height as usize],
+            timing: Timing::default(),
+            stats: RenderStats::default(),
+        }
+    }
+
+    /// The pixel at (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// Number of values (over all channels) that are NaN, infinite or negative.
+    pub fn count_invalid(&self) -> usize {
+        self.pixels.iter().flatten().filter(|v| !v.is_finite() || **v < 0.0).count()
+    }
+
+    /// 8-bit sRGB image: colour un-premultiplied, encoded, alpha kept linear.
+    pub fn to_rgba8(&self) -> image::RgbaImage {
+        let mut img = image::RgbaImage::new(self.width, self.height);
+        for (dst, p) in img.pixels_mut().zip(&self.pixels) {
+            let a = p[3].clamp(0.0, 1.0);
+            let un = |c: f32| if a > 0.0 { c / a } else { 0.0 };
+            let q = |v: f32| (v * 255.0 + 0.5) as u8;
+            dst.0 = [q(linear_to_srgb(un(p[0]))), q(linear_to_srgb(un(p[1]))), q(linear_to_srgb(un(p[2]))), q(a)];
+        }
+        img
+    }
+
+    /// Writes the frame: `.png` as 8-bit sRGB, `.exr` as linear f32 RGBA
+    /// (premultiplied, as OpenEXR expects).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let err = |e: image::ImageError| Error::Image { path: path.to_owned(), message: e.to_string() };
+        match ext.as_deref() {
+            Some("png") => self.to_rgba8().save(path).map_err(err),
+            Some("exr") => {
+                let data: Vec<f32> = self.pixels.iter().flatten().copied().collect();
+                let img = image::Rgba32FImage::from_raw(self.width, self.height, data).expect("size matches");
+                image::DynamicImage::ImageRgba32F(img).save(path).map_err(err)
+            }
+            _ => Err(Error::Image { path: path.to_owned(), message: "unknown extension: use .png or .exr".into() }),
+        }
+    }
+}

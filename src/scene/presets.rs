@@ -1,0 +1,1 @@
+pub fn build(_n:&str)->crate::Result<crate::Scene>{todo!()}

@@ -1,0 +1,283 @@
+//! Illumination models: BRDFs and the sum over lights.
+//!
+//! Mirrored in `gpu/shaders/illumination.wgsl`, function by function.
+//!
+//! Every model is written as a BRDF `f(l, v)` split into a diffuse part
+//! (multiplied by the surface albedo at the fragment) and a specular part,
+//! so that Gouraud can light per vertex and still texture per fragment:
+//! radiance = albedo * diffuse + specular + emission.
+//!
+//! 1. Phong and Blinn-Phong use the energy-normalised, reciprocal forms
+//!    (Lewis 1994): `kd/pi + ks (s+2)/(2 pi) (r.v)^s` and
+//!    `kd/pi + ks (s+8)/(8 pi) (n.h)^s`. The classic `ks (r.v)^s` per unit
+//!    irradiance is not reciprocal; we rejected it for that reason.
+//! 2. Cook-Torrance: Beckmann `D`, Schlick `F`, the V-cavity `G` of
+//!    Cook & Torrance 1982, `D F G / (4 (n.l)(n.v))`, plus `kd/pi` diffuse.
+//! 3. Ashikhmin-Shirley 2000: anisotropic specular lobe with exponents
+//!    `nu` along the tangent and `nv` along the bitangent, and their coupled
+//!    diffuse term. With `nu == nv` it is isotropic.
+//! 4. No NaN: every division is guarded; light below the horizon (`n.l <= 0`)
+//!    contributes nothing; specular needs `n.v > 0`.
+
+use crate::scene::{Illumination, Light};
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// A BRDF value split into the part the albedo multiplies and the rest.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reflectance {
+    /// Multiplied by the albedo (base colour) at the fragment.
+    pub diffuse: Vec3,
+    /// Added as is.
+    pub specular: Vec3,
+}
+
+impl Reflectance {
+    /// Reflected radiance for an albedo.
+    #[inline]
+    pub fn radiance(&self, albedo: Vec3) -> Vec3 {
+        albedo * self.diffuse + self.specular
+    }
+}
+
+/// Checks a model's parameters; the message names the bad one.
+pub fn validate(m: &Illumination) -> Result<(), String> {
+    let ok = |name: &str, v: f32, lo: f32, hi: f32| {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(format!("{} parameter {name} = {v} is outside [{lo}, {hi}]", m.name()))
+        }
+    };
+    match *m {
+        Illumination::Phong { ka, kd, ks, shininess } | Illumination::BlinnPhong { ka, kd, ks, shininess } => {
+            ok("ka", ka, 0.0, 1e3)?;
+            ok("kd", kd, 0.0, 1e3)?;
+            ok("ks", ks, 0.0, 1e3)?;
+            ok("shininess", shininess, 0.0, 1e5)
+        }
+        Illumination::CookTorrance { roughness, f0, kd } => {
+            ok("roughness", roughness, 1e-3, 1e3)?;
+            ok("kd", kd, 0.0, 1e3)?;
+            for c in f0.to_array() {
+                ok("f0", c, 0.0, 1.0)?;
+            }
+            Ok(())
+        }
+        Illumination::AshikhminShirley { nu, nv, rs, rd } => {
+            ok("nu", nu, 0.0, 1e5)?;
+            ok("nv", nv, 0.0, 1e5)?;
+            ok("rd", rd, 0.0, 1e3)?;
+            for c in rs.to_array() {
+                ok("rs", c, 0.0, 1.0)?;
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Schlick's Fresnel approximation.
+#[inline]
+pub fn fresnel_schlick(f0: Vec3, cos_theta: f32) -> Vec3 {
+    let m = (1.0 - cos_theta.clamp(0.0, 1.0)).powi(5);
+    f0 + (Vec3::ONE - f0) * m
+}
+
+/// Beckmann microfacet distribution with RMS slope `m`, at `n.h`.
+#[inline]
+pub fn beckmann(n_dot_h: f32, m: f32) -> f32 {
+    let c2 = (n_dot_h * n_dot_h).max(1e-12);
+    let tan2 = (1.0 - c2) / c2;
+    let m2 = m * m;
+    (-tan2 / m2).exp() / (PI * m2 * c2 * c2)
+}
+
+/// Cook-Torrance V-cavity geometric attenuation (masking and shadowing).
+#[inline]
+pub fn geometric_attenuation(n_dot_h: f32, n_dot_v: f32, n_dot_l: f32, v_dot_h: f32) -> f32 {
+    let vh = v_dot_h.max(1e-12);
+    (2.0 * n_dot_h * n_dot_v / vh).min(2.0 * n_dot_h * n_dot_l / vh).min(1.0)
+}
+
+/// Ashikhmin-Shirley exponent `(nu (h.t)^2 + nv (h.b)^2) / (1 - (n.h)^2)`,
+/// written over `(h.t)^2 + (h.b)^2` (equal in an orthonormal frame) so that
+/// it stays finite when `h = n`, where the mean exponent is used.
+#[inline]
+pub fn ashikhmin_exponent(h_dot_t: f32, h_dot_b: f32, nu: f32, nv: f32) -> f32 {
+    let t2 = h_dot_t * h_dot_t;
+    let b2 = h_dot_b * h_dot_b;
+    let s = t2 + b2;
+    if s < 1e-12 {
+        0.5 * (nu + nv)
+    } else {
+        (nu * t2 + nv * b2) / s
+    }
+}
+
+/// The BRDF `f(l, v)` of a model at a point with unit normal `n` and unit
+/// tangent frame `(t, b)`; `l` and `v` are unit vectors away from the
+/// surface. Zero where `n.l <= 0`.
+pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -> Reflectance {
+    let nl = n.dot(l);
+    let nv = n.dot(v);
+    if nl <= 0.0 {
+        return Reflectance::default();
+    }
+    let h = (l + v).try_normalize();
+    let spec_ok = nv > 0.0 && h.is_some();
+    let h = h.unwrap_or(n);
+    let nh = n.dot(h).max(0.0);
+    match *model {
+        Illumination::Phong { kd, ks, shininess, .. } => {
+            let r = 2.0 * nl * n - l;
+            let rv = r.dot(v).max(0.0);
+            let s = if nv > 0.0 { ks * (shininess + 2.0) / (2.0 * PI) * rv.powf(shininess) } else { 0.0 };
+            Reflectance { diffuse: Vec3::splat(kd / PI), specular: Vec3::splat(s) }
+        }
+        Illumination::BlinnPhong { kd, ks, shininess, .. } => {
+            let s = if spec_ok { ks * (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess) } else { 0.0 };
+            Reflectance { diffuse: Vec3::splat(kd / PI), specular: Vec3::splat(s) }
+        }
+        Illumination::CookTorrance { roughness, f0, kd } => {
+            let specular = if spec_ok {
+                let vh = v.dot(h).max(0.0);
+                let d = beckmann(nh, roughness);
+                let f = fresnel_schlick(f0, vh);
+                let g = geometric_attenuation(nh, nv, nl, vh);
+                f * (d * g / (4.0 * nl * nv).max(1e-12))
+            } else {
+                Vec3::ZERO
+            };
+            Reflectance { diffuse: Vec3::splat(kd / PI), specular }
+        }
+        Illumination::AshikhminShirley { nu, nv: nv_exp, rs, rd } => {
+            let diffuse_scalar = 28.0 * rd / (23.0 * PI);
+            let lobe = |x: f32| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
+            let diffuse = (Vec3::ONE - rs) * (diffuse_scalar * lobe(nl) * lobe(nv));
+            let specular = if spec_ok {
+                let hk = h.dot(l).max(1e-12);
+                let e = ashikhmin_exponent(h.dot(t), h.dot(b), nu, nv_exp);
+                let norm = ((nu + 1.0) * (nv_exp + 1.0)).sqrt() / (8.0 * PI);
+                let s = norm * nh.powf(e) / (hk * nl.max(nv));
+                fresnel_schlick(rs, hk) * s
+            } else {
+                Vec3::ZERO
+            };
+            Reflectance { diffuse, specular }
+        }
+    }
+}
+
+/// Ambient weight of a model (how much ambient light the albedo reflects).
+#[inline]
+pub fn ambient_weight(model: &Illumination) -> f32 {
+    match *model {
+        Illumination::Phong { ka, .. } | Illumination::BlinnPhong { ka, .. } => ka,
+        Illumination::CookTorrance { kd, .. } => kd,
+        Illumination::AshikhminShirley { rd, .. } => rd,
+    }
+}
+
+/// Outgoing radiance towards `v` at `pos` summed over `lights`, as a
+/// [`Reflectance`] (BRDF times irradiance times `n.l`, plus ambient).
+pub fn illuminate(model: &Illumination, lights: &[Light], pos: Vec3, n: Vec3, t: Vec3, b: Vec3, v: Vec3) -> Reflectance {
+    let mut out = Reflectance::default();
+    for light in lights {
+        let (l, e) = match *light {
+            Light::Directional { direction, irradiance } => match (-direction).try_normalize() {
+                Some(l) => (l, irradiance),
+                None => continue,
+            },
+            Light::Point { position, intensity } => {
+                let d = position - pos;
+                let d2 = d.length_squared();
+                match d.try_normalize() {
+                    // Clamped distance: a light on the surface is not infinitely bright.
+                    Some(l) => (l, intensity / d2.max(1e-8)),
+                    None => continue,
+                }
+            }
+            Light::Ambient { radiance } => {
+                out.diffuse += radiance * ambient_weight(model);
+                continue;
+            }
+        };
+        let nl = n.dot(l);
+        if nl <= 0.0 {
+            continue;
+        }
+        let f = brdf(model, n, t, b, l, v);
+        out.diffuse += f.diffuse * e * nl;
+        out.specular += f.specular * e * nl;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn unit(theta: f32, phi: f32) -> Vec3 {
+        Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    }
+
+    fn models() -> Vec<Illumination> {
+        vec![
+            Illumination::Phong { ka: 0.1, kd: 0.8, ks: 0.5, shininess: 20.0 },
+            Illumination::BlinnPhong { ka: 0.1, kd: 0.8, ks: 0.5, shininess: 60.0 },
+            Illumination::CookTorrance { roughness: 0.3, f0: Vec3::new(0.04, 0.5, 0.9), kd: 0.7 },
+            Illumination::AshikhminShirley { nu: 10.0, nv: 400.0, rs: Vec3::splat(0.3), rd: 0.8 },
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn non_negative_and_reciprocal(t1 in 0.0f32..1.55, p1 in 0.0f32..6.28, t2 in 0.0f32..1.55, p2 in 0.0f32..6.28) {
+            let (n, t, b) = (Vec3::Z, Vec3::X, Vec3::Y);
+            let (l, v) = (unit(t1, p1), unit(t2, p2));
+            for m in models() {
+                let f = brdf(&m, n, t, b, l, v);
+                let g = brdf(&m, n, t, b, v, l);
+                prop_assert!(f.diffuse.min_element() >= 0.0 && f.specular.min_element() >= 0.0, "{m:?}");
+                prop_assert!(f.diffuse.is_finite() && f.specular.is_finite());
+                // Reciprocity up to f32 rounding of the two evaluation orders:
+                // relative 1e-4 covers powf of large exponents near 1.
+                let tol = |a: Vec3| 1e-4 * a.abs().max_element().max(1e-6);
+                prop_assert!((f.diffuse - g.diffuse).abs().max_element() <= tol(f.diffuse), "{m:?} {f:?} {g:?}");
+                prop_assert!((f.specular - g.specular).abs().max_element() <= tol(f.specular), "{m:?} {f:?} {g:?}");
+            }
+        }
+
+        #[test]
+        fn ashikhmin_isotropic_when_exponents_equal(t1 in 0.0f32..1.5, p1 in 0.0f32..6.28, t2 in 0.0f32..1.5, p2 in 0.0f32..6.28, rot in 0.0f32..6.28) {
+            let m = Illumination::AshikhminShirley { nu: 50.0, nv: 50.0, rs: Vec3::splat(0.2), rd: 0.5 };
+            let (l, v) = (unit(t1, p1), unit(t2, p2));
+            let f = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
+            // Rotating the tangent frame about n must not change an isotropic BRDF.
+            let (t, b) = (Vec3::new(rot.cos(), rot.sin(), 0.0), Vec3::new(-rot.sin(), rot.cos(), 0.0));
+            let g = brdf(&m, Vec3::Z, t, b, l, v);
+            prop_assert!((f.specular - g.specular).abs().max_element() <= 1e-4 * f.specular.max_element().max(1e-6));
+        }
+    }
+
+    #[test]
+    fn anisotropic_lobe_depends_on_frame() {
+        let m = Illumination::AshikhminShirley { nu: 5.0, nv: 500.0, rs: Vec3::splat(0.2), rd: 0.5 };
+        let l = unit(0.6, 0.0);
+        let v = unit(0.4, 2.5);
+        let a = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
+        let b = brdf(&m, Vec3::Z, Vec3::Y, -Vec3::X, l, v);
+        assert!((a.specular - b.specular).abs().max_element() > 1e-3 * a.specular.max_element());
+    }
+
+    #[test]
+    fn grazing_and_degenerate_directions_are_finite() {
+        for m in models() {
+            for (l, v) in [(Vec3::X, -Vec3::X), (Vec3::Z, -Vec3::Z), (Vec3::new(1.0, 0.0, 1e-7).normalize(), Vec3::Z), (Vec3::Z, Vec3::Z)] {
+                let f = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
+                assert!(f.diffuse.is_finite() && f.specular.is_finite(), "{m:?} {l} {v} {f:?}");
+            }
+        }
+    }
+}
