@@ -42,6 +42,9 @@ pub use shading::opacity::OpacityModel;
 pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     match opts.backend {
         Backend::Cpu => cpu::CpuRenderer::new(opts.threads)?.render(scene, opts),
-        Backend::Gpu | Backend::Auto => Err(Error::Unsupported { backend: "gpu", what: "rendering (the GPU back end is not built yet)".into() }),
+        Backend::Gpu | Backend::Auto => Err(Error::Unsupported {
+            backend: "gpu",
+            what: "rendering (the GPU back end is not built yet)".into(),
+        }),
     }
 }

@@ -1,1 +1,127 @@
-fn main(){}
+//! The `oit` command line: argument parsing, progress and files only; every
+//! algorithm lives in the library.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use oit::scene::{presets, ShadingMode};
+use oit::{Backend, OpacityModel, RenderOptions, Scene, Strategy};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "oit",
+    version,
+    about = "Order-independent transparency: render, compare and measure compositing strategies"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene with one strategy to a PNG (sRGB) or EXR (linear) file.
+    Render(RenderArgs),
+    /// List the built-in scenes and their parameters.
+    Scenes,
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A built-in scene (`oit scenes`), with optional parameters (`spheres:count=512`), or a .gltf/.glb file.
+    #[arg(long)]
+    scene: String,
+    /// Back end: cpu, gpu or auto.
+    #[arg(long, default_value = "cpu")]
+    backend: Backend,
+    /// Compositing strategy: abuffer, painter-object, painter-triangle, peel, peel:K.
+    #[arg(long, default_value = "abuffer")]
+    strategy: Strategy,
+    /// Opacity model: exact or linear.
+    #[arg(long, default_value = "exact")]
+    opacity: OpacityModel,
+    /// Override every material's shading mode: flat, gouraud or phong.
+    #[arg(long)]
+    shading: Option<ShadingMode>,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Make every material translucent with this opacity.
+    #[arg(long)]
+    force_alpha: Option<f32>,
+    /// Output file (.png or .exr).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    oit::options::parse_size(s).map_err(|e| e.to_string())
+}
+
+/// Loads a preset or a glTF file.
+pub fn load_scene(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
+    let path = Path::new(spec);
+    let is_file = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+        || path.is_file();
+    let mut scene = if is_file {
+        oit::scene::gltf::load(path)?
+    } else {
+        presets::build(spec)?
+    };
+    if let Some(a) = force_alpha {
+        scene.force_alpha(a)?;
+    }
+    Ok(scene)
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    let scene = load_scene(&a.scene, a.force_alpha)?;
+    let opts = RenderOptions {
+        backend: a.backend,
+        strategy: a.strategy,
+        opacity: a.opacity,
+        shading: a.shading,
+        width: a.size.0,
+        height: a.size.1,
+        ..RenderOptions::default()
+    };
+    let frame = oit::render(&scene, &opts)?;
+    frame
+        .save(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    let s = &frame.stats;
+    println!(
+        "{}: {} {} {} {}x{} in {:.1} ms; {} translucent fragments ({} opaque), {} layers, {} bytes of compositing storage{} -> {}",
+        scene.name,
+        opts.backend.name(),
+        opts.strategy,
+        opts.opacity.name(),
+        opts.width,
+        opts.height,
+        frame.timing.wall_ms,
+        s.fragments,
+        s.opaque_fragments,
+        s.layers,
+        s.peak_bytes,
+        if s.left_out > 0 { format!(", {} fragments left out", s.left_out) } else { String::new() },
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Render(a) => render(a),
+        Command::Scenes => {
+            for p in presets::PRESETS {
+                let params: Vec<String> =
+                    p.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+                println!("{:<10} {}  [{}]", p.name, p.description, params.join(","));
+            }
+            Ok(())
+        }
+    }
+}
