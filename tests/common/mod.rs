@@ -1,0 +1,154 @@
+//! Scene builders shared by the integration tests.
+#![allow(dead_code)]
+
+use glam::{Vec2, Vec3};
+use oit::scene::{AlphaMode, Camera, Material, Mesh, Scene, ShadingMode};
+use oit::{Frame, RenderOptions, Strategy as Composite};
+use proptest::prelude::*;
+
+/// A camera at the origin looking down -Z with a 90 degree field of view:
+/// a square at depth d of half-size d fills a square viewport exactly.
+pub fn camera() -> Camera {
+    Camera {
+        eye: Vec3::ZERO,
+        target: -Vec3::Z,
+        up: Vec3::Y,
+        yfov: std::f32::consts::FRAC_PI_2,
+        znear: 0.1,
+        zfar: 100.0,
+    }
+}
+
+/// An unlit translucent material of colour `c` and alpha `a`.
+pub fn unlit(c: Vec3, a: f32) -> Material {
+    Material {
+        base_color: c.extend(a),
+        unlit: true,
+        alpha_mode: AlphaMode::Blend,
+        double_sided: true,
+        shading: ShadingMode::Flat,
+        ..Material::default()
+    }
+}
+
+/// One mesh of triangles, each with its own material, appended to `scene`.
+pub fn push_triangle(scene: &mut Scene, p: [Vec3; 3], material: Material) {
+    scene.materials.push(material);
+    let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+    scene.meshes.push(Mesh {
+        name: format!("triangle {}", scene.meshes.len()),
+        positions: p.to_vec(),
+        normals: vec![n; 3],
+        uvs: Some(vec![Vec2::ZERO; 3]),
+        indices: vec![[0, 1, 2]],
+        material: scene.materials.len() - 1,
+        ..Mesh::default()
+    });
+}
+
+/// A quad at depth `z` (negative) of half-size `h`, centred on the view axis.
+pub fn push_quad(scene: &mut Scene, z: f32, h: f32, material: Material) {
+    scene.materials.push(material);
+    let positions = vec![
+        Vec3::new(-h, -h, z),
+        Vec3::new(h, -h, z),
+        Vec3::new(h, h, z),
+        Vec3::new(-h, h, z),
+    ];
+    scene.meshes.push(Mesh {
+        name: format!("quad {}", scene.meshes.len()),
+        positions,
+        normals: vec![Vec3::Z; 4],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        material: scene.materials.len() - 1,
+        ..Mesh::default()
+    });
+}
+
+/// Options for a small test render.
+pub fn opts(strategy: Composite, w: u32, h: u32) -> RenderOptions {
+    RenderOptions {
+        strategy,
+        width: w,
+        height: h,
+        background: [0.0, 0.0, 0.0, 0.0],
+        ..RenderOptions::default()
+    }
+}
+
+/// Largest absolute difference between two frames.
+pub fn max_diff(a: &Frame, b: &Frame) -> f32 {
+    a.pixels
+        .iter()
+        .flatten()
+        .zip(b.pixels.iter().flatten())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// A generated triangle: corners in view space in front of the camera,
+/// colour and alpha.
+#[derive(Clone, Debug)]
+pub struct GenTri {
+    pub p: [Vec3; 3],
+    pub color: Vec3,
+    pub alpha: f32,
+}
+
+fn corner() -> impl Strategy<Value = Vec3> {
+    (-1.2f32..1.2, -1.2f32..1.2, -3.0f32..-1.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+fn color() -> impl Strategy<Value = Vec3> {
+    (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0).prop_map(|(r, g, b)| Vec3::new(r, g, b))
+}
+
+fn non_degenerate(p: &[Vec3; 3]) -> bool {
+    (p[1] - p[0]).cross(p[2] - p[0]).length() > 1e-3
+}
+
+/// A triangle soup with coplanar (shared plane z = -2) and duplicated
+/// triangles mixed in.
+pub fn soup(max: usize) -> impl Strategy<Value = Vec<GenTri>> {
+    let tri = (
+        proptest::array::uniform3(corner()),
+        color(),
+        0.05f32..1.0,
+        0u8..4,
+    )
+        .prop_map(|(mut p, color, alpha, kind)| {
+            if kind == 0 {
+                // Coplanar with every other kind-0 triangle.
+                for v in &mut p {
+                    v.z = -2.0;
+                }
+            }
+            GenTri { p, color, alpha }
+        })
+        .prop_filter("non-degenerate", |t| non_degenerate(&t.p));
+    proptest::collection::vec(tri, 1..max).prop_flat_map(|tris| {
+        let n = tris.len();
+        (Just(tris), proptest::collection::vec((0..n, color()), 0..3)).prop_map(
+            |(mut tris, dups)| {
+                for (i, c) in dups {
+                    let mut d = tris[i].clone();
+                    d.color = c;
+                    tris.push(d);
+                }
+                tris
+            },
+        )
+    })
+}
+
+/// Builds the scene of a soup, one mesh per triangle.
+pub fn soup_scene(tris: &[GenTri]) -> Scene {
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    for t in tris {
+        push_triangle(&mut s, t.p, unlit(t.color, t.alpha));
+    }
+    s
+}
