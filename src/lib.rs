@@ -29,6 +29,11 @@ pub mod scene;
 pub mod shading;
 
 pub use error::{Error, Result};
+
+/// The README's code blocks run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
 pub use fragment::Fragment;
 pub use frame::{Frame, RenderStats, Timing};
 pub use options::{Backend, RenderOptions, Strategy};

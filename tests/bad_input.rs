@@ -6,7 +6,10 @@ use glam::Vec3;
 use oit::{render, Error, RenderOptions, Scene, Strategy};
 
 fn scene_with(p: [Vec3; 3]) -> Scene {
-    let mut s = Scene { camera: Some(camera()), ..Scene::default() };
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
     push_triangle(&mut s, p, unlit(Vec3::ONE, 0.5));
     s
 }
@@ -21,28 +24,51 @@ fn err(s: &Scene, o: &RenderOptions) -> String {
 #[test]
 fn nan_and_infinite_positions() {
     for bad in [f32::NAN, f32::INFINITY] {
-        let s = scene_with([Vec3::new(bad, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0)]);
+        let s = scene_with([
+            Vec3::new(bad, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(0.0, 1.0, -1.0),
+        ]);
         let e = err(&s, &opts(Strategy::ABuffer, 8, 8));
-        assert!(e.contains("vertex 0") && e.contains("non-finite position"), "{e}");
+        assert!(
+            e.contains("vertex 0") && e.contains("non-finite position"),
+            "{e}"
+        );
     }
 }
 
 #[test]
 fn zero_area_triangle() {
-    let s = scene_with([Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, -1.0)]);
+    let s = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(2.0, 0.0, -1.0),
+    ]);
     let e = err(&s, &opts(Strategy::ABuffer, 8, 8));
     assert!(e.contains("triangle 0") && e.contains("zero-area"), "{e}");
     // Tiny but valid triangles are not zero-area.
-    let tiny = scene_with([Vec3::new(0.0, 0.0, -1.0), Vec3::new(1e-20, 0.0, -1.0), Vec3::new(0.0, 1e-20, -1.0)]);
+    let tiny = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1e-20, 0.0, -1.0),
+        Vec3::new(0.0, 1e-20, -1.0),
+    ]);
     render(&tiny, &opts(Strategy::ABuffer, 8, 8)).unwrap();
 }
 
 #[test]
 fn index_out_of_range_and_bad_material() {
-    let mut s = scene_with([Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0)]);
+    let mut s = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+    ]);
     s.meshes[0].indices[0][2] = 7;
     assert!(err(&s, &opts(Strategy::ABuffer, 8, 8)).contains("index 7 out of range"));
-    let mut s = scene_with([Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0)]);
+    let mut s = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+    ]);
     s.materials[0].base_color.w = 1.5;
     assert!(err(&s, &opts(Strategy::ABuffer, 8, 8)).contains("outside [0, 1]"));
     s.materials[0].base_color.w = 0.5;
@@ -55,20 +81,34 @@ fn index_out_of_range_and_bad_material() {
 
 #[test]
 fn zero_and_huge_sizes() {
-    let s = scene_with([Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0)]);
+    let s = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+    ]);
     assert!(err(&s, &opts(Strategy::ABuffer, 0, 8)).contains("zero dimension"));
     let e = err(&s, &opts(Strategy::ABuffer, 100_000, 100_000));
     assert!(e.contains("100000x100000") && e.contains("bytes"), "{e}");
     // Within the dimension limit but over a small budget: a clear error before allocating.
-    let o = RenderOptions { max_memory: 1 << 20, ..opts(Strategy::ABuffer, 4096, 4096) };
+    let o = RenderOptions {
+        max_memory: 1 << 20,
+        ..opts(Strategy::ABuffer, 4096, 4096)
+    };
     assert!(matches!(render(&s, &o), Err(Error::OutOfMemory { .. })));
 }
 
 #[test]
 fn unknown_names() {
     assert!("peel:0".parse::<Strategy>().is_err());
-    assert!("peel:x".parse::<Strategy>().unwrap_err().to_string().contains("peel:K"));
-    assert!(oit::scene::presets::build("teapot").unwrap_err().to_string().contains("spheres"));
+    assert!("peel:x"
+        .parse::<Strategy>()
+        .unwrap_err()
+        .to_string()
+        .contains("peel:K"));
+    assert!(oit::scene::presets::build("teapot")
+        .unwrap_err()
+        .to_string()
+        .contains("spheres"));
     let mut s = Scene::default();
     assert!(s.force_alpha(1.5).is_err());
     assert!(s.force_alpha(f32::NAN).is_err());
@@ -77,6 +117,15 @@ fn unknown_names() {
 #[test]
 fn empty_scene_renders_the_background() {
     let s = Scene::default();
-    let f = render(&s, &RenderOptions { width: 4, height: 4, background: [0.1, 0.2, 0.3, 1.0], ..RenderOptions::default() }).unwrap();
+    let f = render(
+        &s,
+        &RenderOptions {
+            width: 4,
+            height: 4,
+            background: [0.1, 0.2, 0.3, 1.0],
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
     assert!(f.pixels.iter().all(|p| *p == [0.1, 0.2, 0.3, 1.0]));
 }

@@ -8,17 +8,49 @@ use oit::{render, RenderOptions, Scene, Strategy};
 
 /// A flat, subdivided square facing the camera, lit by one directional light.
 fn flat_mesh(illumination: Illumination) -> Scene {
-    let mut s = Scene { camera: Some(camera()), ..Scene::default() };
-    push_quad(&mut s, -2.0, 3.0, Material { illumination, ..Material::default() });
-    s.lights = vec![Light::Directional { direction: Vec3::new(0.3, -0.2, -1.0), irradiance: Vec3::splat(3.0) }];
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    push_quad(
+        &mut s,
+        -2.0,
+        3.0,
+        Material {
+            illumination,
+            ..Material::default()
+        },
+    );
+    s.lights = vec![Light::Directional {
+        direction: Vec3::new(0.3, -0.2, -1.0),
+        irradiance: Vec3::splat(3.0),
+    }];
     s
 }
 
 #[test]
 fn gouraud_equals_phong_on_a_flat_mesh_under_a_directional_diffuse_light() {
-    let s = flat_mesh(Illumination::BlinnPhong { ka: 0.0, kd: 0.9, ks: 0.0, shininess: 1.0 });
-    let r = |mode| render(&s, &RenderOptions { shading: Some(mode), ..opts(Strategy::ABuffer, 32, 32) }).unwrap();
-    let (f, g, p) = (r(ShadingMode::Flat), r(ShadingMode::Gouraud), r(ShadingMode::Phong));
+    let s = flat_mesh(Illumination::BlinnPhong {
+        ka: 0.0,
+        kd: 0.9,
+        ks: 0.0,
+        shininess: 1.0,
+    });
+    let r = |mode| {
+        render(
+            &s,
+            &RenderOptions {
+                shading: Some(mode),
+                ..opts(Strategy::ABuffer, 32, 32)
+            },
+        )
+        .unwrap()
+    };
+    let (f, g, p) = (
+        r(ShadingMode::Flat),
+        r(ShadingMode::Gouraud),
+        r(ShadingMode::Phong),
+    );
     // Constant normal and light: every mode computes the same n.l; the
     // interpolation of equal vertex values rounds by an ulp or two.
     assert!(max_diff(&g, &p) < 1e-6, "{}", max_diff(&g, &p));
@@ -30,9 +62,29 @@ fn gouraud_equals_phong_on_a_flat_mesh_under_a_directional_diffuse_light() {
 fn specular_highlights_differ_between_modes() {
     // With a sharp specular lobe the modes must differ: they are not aliases.
     let s = oit::scene::presets::build("shading").unwrap();
-    let r = |mode| render(&s, &RenderOptions { shading: Some(mode), width: 96, height: 64, ..RenderOptions::default() }).unwrap();
-    let (f, g, p) = (r(ShadingMode::Flat), r(ShadingMode::Gouraud), r(ShadingMode::Phong));
-    assert!(max_diff(&f, &g) > 0.05 && max_diff(&g, &p) > 0.05, "{} {}", max_diff(&f, &g), max_diff(&g, &p));
+    let r = |mode| {
+        render(
+            &s,
+            &RenderOptions {
+                shading: Some(mode),
+                width: 96,
+                height: 64,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let (f, g, p) = (
+        r(ShadingMode::Flat),
+        r(ShadingMode::Gouraud),
+        r(ShadingMode::Phong),
+    );
+    assert!(
+        max_diff(&f, &g) > 0.05 && max_diff(&g, &p) > 0.05,
+        "{} {}",
+        max_diff(&f, &g),
+        max_diff(&g, &p)
+    );
     for x in [&f, &g, &p] {
         assert_eq!(x.count_invalid(), 0);
     }
@@ -40,7 +92,10 @@ fn specular_highlights_differ_between_modes() {
 
 #[test]
 fn unlit_is_the_base_colour() {
-    let mut s = Scene { camera: Some(camera()), ..Scene::default() };
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
     let mut m = unlit(Vec3::new(0.2, 0.5, 0.7), 1.0);
     m.alpha_mode = oit::scene::AlphaMode::Opaque;
     push_quad(&mut s, -2.0, 3.0, m);

@@ -273,3 +273,36 @@ fn painters_are_wrong_on_cyclic_overlap() {
     let p = render(&s, &o(Strategy::Peel { max_layers: None })).unwrap();
     assert!(p.pixels == truth.pixels);
 }
+
+/// Coplanar layers: every strategy breaks the depth tie by primitive id the
+/// same way (lower id in front), so even the painters are exact here.
+#[test]
+fn coplanar_layers_tie_break_identically() {
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    for (i, c) in [Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE]
+        .into_iter()
+        .enumerate()
+    {
+        push_quad(&mut s, -2.0, 4.0, unlit(c, 0.3 + 0.1 * i as f32));
+    }
+    let truth = run(&s, Strategy::ABuffer);
+    for strategy in Strategy::DEFAULT_SET {
+        let f = run(&s, strategy);
+        let tol = if matches!(strategy, Strategy::Peel { max_layers: Some(k) } if k < 4) {
+            f32::INFINITY
+        } else {
+            1e-6
+        };
+        // Painters round differently (over vs under): 1e-6 for four layers.
+        assert!(
+            max_diff(&f, &truth) <= tol,
+            "{strategy}: {}",
+            max_diff(&f, &truth)
+        );
+    }
+    // Red (prim 0, 1) is in front: the first layer's colour dominates.
+    assert!(truth.pixels[0][0] > truth.pixels[0][1]);
+}

@@ -2,9 +2,14 @@
 //!
 //! * Object order: translucent meshes sorted back to front by the view depth
 //!   (distance along the view direction) of their bounding box's centre;
-//!   triangles within a mesh in submission order. Ties keep mesh order.
+//!   triangles within a mesh in submission order.
 //! * Triangle order: every translucent triangle sorted back to front by the
-//!   view depth of its centroid. Ties keep submission order.
+//!   view depth of its centroid.
+//!
+//! Ties in depth are drawn higher id first, so that the lower id ends up in
+//! front: the same tie rule as the (depth, primitive id) order of the exact
+//! strategies (three.js breaks ties the other way; we chose agreement with
+//! the A-buffer, so that a painter on coplanar layers can be exact).
 //!
 //! Both are wrong where geometry interpenetrates or overlaps cyclically,
 //! as in real renderers; nothing here sorts per pixel.
@@ -30,8 +35,7 @@ pub fn object_order(scene: &Scene, view: Mat4) -> Vec<u32> {
         }
         first += n;
     }
-    // Stable: equal depths keep submission order.
-    objects.sort_by(|a, b| b.0.total_cmp(&a.0));
+    objects.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.cmp(&a.1)));
     objects
         .into_iter()
         .flat_map(|(_, first, n)| first..first + n)
@@ -52,6 +56,6 @@ pub fn triangle_order(scene: &Scene, view: Mat4) -> Vec<u32> {
             prim += 1;
         }
     }
-    tris.sort_by(|a, b| b.0.total_cmp(&a.0));
+    tris.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.cmp(&a.1)));
     tris.into_iter().map(|(_, p)| p).collect()
 }
