@@ -41,6 +41,8 @@ pub struct Frame {
     pub timing: Timing,
     /// Work done.
     pub stats: RenderStats,
+    /// For `Strategy::Auto`: what it chose and why.
+    pub auto: Option<crate::scene::analysis::AutoChoice>,
 }
 
 /// Linear to sRGB transfer function, input clamped to [0, 1].
@@ -71,6 +73,7 @@ impl Frame {
             pixels: vec![rgba; width as usize * height as usize],
             timing: Timing::default(),
             stats: RenderStats::default(),
+            auto: None,
         }
     }
 

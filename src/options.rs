@@ -59,6 +59,13 @@ pub enum Strategy {
         /// Layer limit; `None` peels until done.
         max_layers: Option<u32>,
     },
+    /// The opaque z-buffer pass alone, no compositing storage at all. Only
+    /// for views with nothing translucent: otherwise an error, never a
+    /// silent drop of the translucent fragments.
+    ZBuffer,
+    /// Look at the scene and view first, then run the cheapest strategy that
+    /// is exact for it (see `scene::analysis`); the frame says which and why.
+    Auto,
 }
 
 impl Strategy {
@@ -89,6 +96,8 @@ impl Strategy {
             Strategy::Peel {
                 max_layers: Some(k),
             } => format!("peel:{k}"),
+            Strategy::ZBuffer => "zbuffer".into(),
+            Strategy::Auto => "auto".into(),
         }
     }
 }
@@ -105,13 +114,15 @@ impl std::str::FromStr for Strategy {
         let unknown = || Error::UnknownName {
             kind: "strategy",
             name: s.into(),
-            known: "abuffer, painter-object, painter-triangle, peel, peel:K".into(),
+            known: "abuffer, painter-object, painter-triangle, peel, peel:K, zbuffer, auto".into(),
         };
         match s {
             "abuffer" => Ok(Strategy::ABuffer),
             "painter-object" => Ok(Strategy::PainterObject),
             "painter-triangle" => Ok(Strategy::PainterTriangle),
             "peel" => Ok(Strategy::Peel { max_layers: None }),
+            "zbuffer" => Ok(Strategy::ZBuffer),
+            "auto" => Ok(Strategy::Auto),
             _ => {
                 let k = s.strip_prefix("peel:").ok_or_else(unknown)?;
                 let k: u32 = k.parse().map_err(|_| unknown())?;

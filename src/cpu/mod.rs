@@ -7,6 +7,7 @@
 //! the frame is bit-identical whatever the thread count.
 
 pub mod abuffer;
+pub mod analysis;
 pub mod opaque;
 pub mod painter;
 pub mod peel;
@@ -18,7 +19,8 @@ pub mod tiles;
 use crate::composite::painter::{object_order, triangle_order};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, RenderStats, Timing};
-use crate::options::{RenderOptions, Strategy};
+use crate::options::{Backend, RenderOptions, Strategy};
+use crate::scene::analysis::{self as scene_analysis, AutoChoice};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use setup::Prepared;
@@ -62,7 +64,18 @@ impl CpuRenderer {
         opts.validate()?;
         scene.validate()?;
         let start = Instant::now();
-        let frame = self.pool.install(|| render_frame(scene, opts))?;
+        let frame = self.pool.install(|| -> Result<Frame> {
+            if opts.strategy != Strategy::Auto {
+                return render_frame(scene, opts);
+            }
+            let choice = if scene_analysis::has_translucent(scene) {
+                scene_analysis::choose(&scene_analysis::analyze(scene, opts)?, Backend::Cpu)
+            } else {
+                AutoChoice { chosen: Strategy::ZBuffer, explain: "the scene has no translucent primitive: a plain z-buffer pass, no compositing storage".into() }
+            };
+            let frame = render_frame(scene, &RenderOptions { strategy: choice.chosen, ..opts.clone() })?;
+            Ok(Frame { auto: Some(choice), ..frame })
+        })?;
         Ok(Frame {
             timing: Timing {
                 wall_ms: start.elapsed().as_secs_f64() * 1e3,
@@ -111,8 +124,9 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         ),
         _ => tiles::bin(&prep, tiles_x, tiles.len(), all.filter(translucent)),
     };
-    // Memory budget: the A-buffer's storage is known only after counting, so
-    // check the bound every strategy has (the per-pixel targets) up front.
+    // Storage lives per tile, and a tile's lists are freed when it is done:
+    // the CPU never holds the whole frame's fragments at once. `peak_bytes`
+    // reports the frame's total (what a whole-frame implementation needs).
     let outs: Vec<(TileOut, u64)> = tiles
         .par_iter()
         .map(|t| {
@@ -126,6 +140,7 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
                 Strategy::PainterObject | Strategy::PainterTriangle => {
                     painter::painter_tile(&prep, t, list, &o, params)
                 }
+                Strategy::ZBuffer | Strategy::Auto => zbuffer_tile(&prep, t, list, &o),
             };
             (out, o.fragments)
         })
@@ -143,13 +158,41 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         stats.layers = stats.layers.max(out.layers);
         stats.left_out += out.left_out;
     }
-    if stats.peak_bytes > opts.max_memory {
-        return Err(Error::OutOfMemory {
-            what: format!("{} storage", opts.strategy),
-            needed: stats.peak_bytes,
-            budget: opts.max_memory,
-        });
+    if opts.strategy == Strategy::ZBuffer && stats.fragments > 0 {
+        return Err(Error::option(
+            "strategy",
+            format!("zbuffer cannot composite the {} translucent fragments in view: use abuffer, peel, a painter or auto", stats.fragments),
+        ));
     }
     frame.stats = stats;
     Ok(frame)
+}
+
+/// The z-buffer strategy: the opaque pass alone. Translucent fragments in
+/// front of it are counted (never shaded) so that the caller can refuse the
+/// frame rather than drop them.
+fn zbuffer_tile(
+    prep: &Prepared,
+    tile: &tiles::Tile,
+    list: &[u32],
+    o: &opaque::OpaqueTile,
+) -> TileOut {
+    let mut fragments = 0;
+    for &s in list {
+        let sub = &prep.subs[s as usize];
+        sub.tri
+            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                if crate::fragment::sort_key(shade::depth_at(sub, e), s) < o.keys[tile.local(x, y)]
+                {
+                    fragments += 1;
+                }
+            });
+    }
+    TileOut {
+        pixels: o.base.clone(),
+        fragments,
+        bytes: 0,
+        layers: 0,
+        left_out: 0,
+    }
 }

@@ -19,14 +19,9 @@ pub struct OpaqueTile {
     pub fragments: u64,
 }
 
-/// Runs the opaque pass over `list` (screen triangles of opaque materials).
-pub fn opaque_tile(
-    prep: &Prepared,
-    tile: &Tile,
-    list: &[u32],
-    params: ShadeParams,
-    background: [f32; 4],
-) -> OpaqueTile {
+/// Visibility of the opaque pass: the nearest key and screen triangle per
+/// pixel, and the count of fragments tested. No shading.
+pub fn opaque_visibility(prep: &Prepared, tile: &Tile, list: &[u32]) -> (Vec<u64>, Vec<u32>, u64) {
     let n = tile.len();
     let mut keys = vec![u64::MAX; n];
     let mut winner = vec![u32::MAX; n];
@@ -47,6 +42,20 @@ pub fn opaque_tile(
                 }
             });
     }
+    (keys, winner, fragments)
+}
+
+/// Runs the opaque pass over `list` (screen triangles of opaque materials):
+/// visibility, then one shading per covered pixel.
+pub fn opaque_tile(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    params: ShadeParams,
+    background: [f32; 4],
+) -> OpaqueTile {
+    let n = tile.len();
+    let (keys, winner, fragments) = opaque_visibility(prep, tile, list);
     let mut base = vec![background; n];
     for (i, &s) in winner.iter().enumerate() {
         if s != u32::MAX {

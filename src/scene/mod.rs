@@ -6,6 +6,7 @@
 //! everything a renderer relies on, so that bad data is an [`Error`], never a
 //! panic or a NaN in a frame.
 
+pub mod analysis;
 pub mod gltf;
 pub mod presets;
 

@@ -24,6 +24,25 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes and their parameters.
     Scenes,
+    /// Report what a scene and view need: primitive counts, depth complexity,
+    /// shading in use, whether painter's order is exact, each strategy's cost.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(clap::Args)]
+struct AnalyzeArgs {
+    /// A built-in scene or a .gltf/.glb file.
+    #[arg(long)]
+    scene: String,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Make every material translucent with this opacity.
+    #[arg(long)]
+    force_alpha: Option<f32>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -111,10 +130,76 @@ fn render(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn analyze(a: AnalyzeArgs) -> Result<()> {
+    let scene = load_scene(&a.scene, a.force_alpha)?;
+    let opts = RenderOptions {
+        width: a.size.0,
+        height: a.size.1,
+        ..RenderOptions::default()
+    };
+    let an = oit::scene::analysis::analyze(&scene, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&an)?);
+        return Ok(());
+    }
+    let p = &an.primitives;
+    let d = &an.depth_complexity;
+    println!("{} at {}x{}", an.scene, an.width, an.height);
+    println!(
+        "primitives: {} opaque, {} masked, {} blended",
+        p.opaque, p.masked, p.blended
+    );
+    println!("translucent fragments: {}", an.fragments);
+    println!(
+        "depth complexity: max {}, mean {:.2}, p99 {}",
+        d.max, d.mean, d.p99
+    );
+    let hist: Vec<String> = d
+        .histogram
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v > 0)
+        .map(|(k, v)| format!("{k}:{v}"))
+        .collect();
+    println!("histogram (layers:pixels): {}", hist.join(" "));
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    println!(
+        "shading modes: {}; illumination: {}; unlit: {}; tangents needed: {}",
+        list(&an.shading_modes),
+        list(&an.illumination_models),
+        an.unlit,
+        an.needs_tangents
+    );
+    println!(
+        "painter-object exact: {} ({})",
+        an.painter_object.exact, an.painter_object.reason
+    );
+    println!(
+        "painter-triangle exact: {} ({})",
+        an.painter_triangle.exact, an.painter_triangle.reason
+    );
+    for c in &an.costs {
+        println!(
+            "  {:<18} {:>12} bytes  {} passes",
+            c.strategy, c.cpu_bytes, c.passes
+        );
+    }
+    let choice = oit::scene::analysis::choose(&an, oit::Backend::Cpu);
+    println!("auto (cpu) would run {}: {}", choice.chosen, choice.explain);
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Render(a) => render(a),
+        Command::Analyze(a) => analyze(a),
         Command::Scenes => {
             for p in presets::PRESETS {
                 let params: Vec<String> =
