@@ -27,6 +27,7 @@ pub mod frame;
 pub mod options;
 pub mod scene;
 pub mod shading;
+pub mod stability;
 
 pub use error::{Error, Result};
 

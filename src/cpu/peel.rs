@@ -40,8 +40,14 @@ pub fn peel_tile(
         }
         nearest.fill(u64::MAX);
         let mut candidates = 0u64;
+        // Depth-bounds cull (as GPUs' hierarchical z): a triangle entirely in
+        // front of every pixel's bound has no candidate in this pass.
+        let min_bound = bound.iter().copied().min().unwrap_or(FIRST_BOUND);
         for &s in list {
             let sub = &prep.subs[s as usize];
+            if max_key(sub) < min_bound {
+                continue;
+            }
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);
@@ -89,4 +95,13 @@ pub fn peel_tile(
         layers,
         left_out,
     }
+}
+
+/// An upper bound of the keys a screen triangle can produce: its largest
+/// vertex depth plus 8 ulps (interpolated depth rounds by a few ulps above
+/// the vertex range), with the largest id.
+#[inline]
+fn max_key(sub: &super::setup::SubTri) -> u64 {
+    let z = sub.z[0].max(sub.z[1]).max(sub.z[2]);
+    sort_key(f32::from_bits(z.to_bits() + 8), u32::MAX)
 }

@@ -35,6 +35,8 @@ pub struct ScreenTri {
     pub y: [i64; 3],
     /// Twice the area in fixed point squared (> 0).
     pub area: i64,
+    /// `1 / area`, for the weights.
+    pub inv_area: f64,
     /// Edge bias: 0 for top-left edges, -1 otherwise (`E + bias >= 0` is inside).
     pub bias: [i64; 3],
     /// Inclusive pixel bounds, clamped to the viewport.
@@ -105,6 +107,7 @@ impl ScreenTri {
             x,
             y,
             area: a.abs(),
+            inv_area: 1.0 / a.abs() as f64,
             bias,
             x0: x0 as u32,
             y0: y0 as u32,
@@ -137,7 +140,7 @@ impl ScreenTri {
     /// Screen-space barycentric weights of the (reordered) vertices.
     #[inline]
     pub fn weights(&self, e: [i64; 3]) -> Vec3 {
-        let inv = 1.0 / self.area as f64;
+        let inv = self.inv_area;
         let w0 = e[1] as f64 * inv;
         let w1 = e[2] as f64 * inv;
         let w2 = e[0] as f64 * inv;

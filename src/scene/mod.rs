@@ -7,6 +7,7 @@
 //! panic or a NaN in a frame.
 
 pub mod analysis;
+pub mod extreme;
 pub mod gltf;
 pub mod presets;
 

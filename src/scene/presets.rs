@@ -2,6 +2,7 @@
 //! lists them. A preset takes parameters after a colon for scaling
 //! studies: `spheres:count=512,segments=12`, `stack:layers=64,alpha=0.3`.
 
+use super::extreme;
 use super::{
     vertex_normals, AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode,
 };
@@ -41,6 +42,26 @@ pub const PRESETS: &[Preset] = &[
         name: "slabs",
         description: "absorbing slabs of increasing optical depth (grey and coloured) over an opaque checkerboard",
         params: &[("steps", 6.0)],
+    },
+    Preset {
+        name: "stiff",
+        description: "full-screen slabs of per-layer optical depth tau (1e-8 to 1e4), grey or coloured (coloured=1); alpha=1 is opaque-as-translucent",
+        params: &[("tau", 1.0), ("layers", 4.0), ("coloured", 0.0), ("alpha", 0.0)],
+    },
+    Preset {
+        name: "deep",
+        description: "thousands of full-screen layers (4096 of opacity 1/256): the closed form is 1-(1-a)^N",
+        params: &[("layers", 4096.0), ("alpha", 0.003_906_25)],
+    },
+    Preset {
+        name: "coplanar",
+        description: "coincident full-screen layers of different colours (depth ties), or ulps=N f32 steps apart",
+        params: &[("layers", 4.0), ("ulps", 0.0)],
+    },
+    Preset {
+        name: "far",
+        description: "near plane 1e-4, far 1e6 (times scale), layers from 1e-3 to 1e5, a triangle crossing the near plane",
+        params: &[("scale", 1.0), ("crossing", 1.0)],
     },
     Preset {
         name: "shading",
@@ -130,11 +151,55 @@ pub fn build(spec: &str) -> Result<Scene> {
         ),
         "slabs" => slabs(count(&p, "steps", 1, 64)?),
         "shading" => shading(count(&p, "segments", 3, 512)?),
+        "stiff" | "deep" | "coplanar" | "far" => {
+            let mut s = extreme::stack_scene(&extreme_stack(preset.name, &p)?);
+            if preset.name == "far" && count(&p, "crossing", 0, 1)? == 1 {
+                extreme::add_near_crossing(&mut s, p["scale"]);
+            }
+            s
+        }
         _ => unreachable!("every preset has a builder"),
     };
     scene.name = spec.to_string();
     scene.validate()?;
     Ok(scene)
+}
+
+/// The layer stack of an extreme preset (`stiff`, `deep`, `coplanar`,
+/// `far`), from its spec, for closed-form references.
+pub fn extreme_spec(spec: &str) -> Result<Option<extreme::LayerStack>> {
+    let (preset, p) = parse(spec)?;
+    match preset.name {
+        "stiff" | "deep" | "coplanar" | "far" => Ok(Some(extreme_stack(preset.name, &p)?)),
+        _ => Ok(None),
+    }
+}
+
+fn extreme_stack(name: &str, p: &BTreeMap<&str, f32>) -> Result<extreme::LayerStack> {
+    Ok(match name {
+        "stiff" => extreme::stiff(
+            p["tau"],
+            count(p, "layers", 1, 100_000)?,
+            count(p, "coloured", 0, 1)? == 1,
+            unit(p, "alpha")?,
+        ),
+        "deep" => extreme::deep(count(p, "layers", 1, 1_000_000)?, unit(p, "alpha")?),
+        "coplanar" => extreme::coplanar(
+            count(p, "layers", 1, 100_000)?,
+            count(p, "ulps", 0, 1 << 20)?,
+        ),
+        "far" => {
+            let scale = p["scale"];
+            if !(1e-20..=1e20).contains(&scale) {
+                return Err(Error::option(
+                    "scene",
+                    format!("scale={scale} must be in [1e-20, 1e20]"),
+                ));
+            }
+            extreme::far(scale)
+        }
+        _ => unreachable!("only extreme presets"),
+    })
 }
 
 fn translucent(name: &str, color: Vec3, alpha: f32) -> Material {

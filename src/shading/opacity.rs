@@ -45,6 +45,36 @@ pub fn optical_depth(alpha: f32, absorption: Vec3, thickness: f32, path_factor: 
     tau * path_factor
 }
 
+/// Per-channel opacity of a slab of surface alpha `alpha`, absorption
+/// `absorption` over `thickness`, seen with path factor `path`, under
+/// `model`. Fast paths that are exact, not approximations: with no
+/// absorption and no path stretch the exact opacity is `alpha` itself
+/// (`-expm1(ln_1p(-alpha))` would only add rounding), and a grey optical
+/// depth is turned into an opacity once, not per channel.
+#[inline]
+pub fn slab_opacity(
+    model: OpacityModel,
+    alpha: f32,
+    absorption: Vec3,
+    thickness: f32,
+    path: f32,
+) -> Vec3 {
+    let plain = (absorption == Vec3::ZERO || thickness == 0.0) && path == 1.0;
+    if plain && model == OpacityModel::Exact {
+        return Vec3::splat(alpha.clamp(0.0, 1.0));
+    }
+    let tau = optical_depth(alpha, absorption, thickness, path);
+    if tau.x == tau.y && tau.y == tau.z {
+        Vec3::splat(model.opacity(tau.x))
+    } else {
+        Vec3::new(
+            model.opacity(tau.x),
+            model.opacity(tau.y),
+            model.opacity(tau.z),
+        )
+    }
+}
+
 /// Exact opacity `1 - exp(-tau)` as `-expm1(-tau)`, in [0, 1]; NaN-free for
 /// every `tau >= 0` including `+inf`.
 #[inline]

@@ -24,9 +24,24 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes and their parameters.
     Scenes,
+    /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
+    Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
     /// shading in use, whether painter's order is exact, each strategy's cost.
     Analyze(AnalyzeArgs),
+}
+
+#[derive(clap::Args)]
+struct StabilityArgs {
+    /// Back ends, comma separated.
+    #[arg(long, default_value = "cpu", value_delimiter = ',')]
+    backends: Vec<Backend>,
+    /// Image size WxH (every case is uniform: small is enough).
+    #[arg(long, default_value = "8x8", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Directory for stability.json.
+    #[arg(long)]
+    out_dir: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -130,6 +145,64 @@ fn render(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// A progress bar on a terminal, hidden otherwise.
+fn progress_bar(len: u64) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
+            .expect("static template"),
+    );
+    pb
+}
+
+fn stability(a: StabilityArgs) -> Result<()> {
+    use oit::stability;
+    std::fs::create_dir_all(&a.out_dir)
+        .with_context(|| format!("creating {}", a.out_dir.display()))?;
+    let total = stability::CASES.len() * a.backends.len() * stability::STRATEGIES.len() * 2;
+    let pb = progress_bar(total as u64);
+    let rows = stability::run_suite(&a.backends, a.size, |m| {
+        pb.set_message(m.to_string());
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
+    let path = a.out_dir.join("stability.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!(
+        "{:<28} {:<24} {:<4} {:<7} {:>12} {:>10} {:>9}",
+        "case", "strategy", "back", "opacity", "max abs err", "non-finite", "time ms"
+    );
+    let mut bad = 0;
+    for r in &rows {
+        let err = r
+            .max_abs_error
+            .map_or("-".to_string(), |e| format!("{e:.3e}"));
+        let note = r
+            .error
+            .as_deref()
+            .map(|e| format!("  ({e})"))
+            .unwrap_or_default();
+        println!(
+            "{:<28} {:<24} {:<4} {:<7} {:>12} {:>10} {:>9.2}{note}",
+            r.case, r.strategy, r.backend, r.opacity, err, r.non_finite, r.time_ms
+        );
+        bad += (r.non_finite + r.negative + r.above_one_alpha > 0) as usize;
+    }
+    println!(
+        "{} runs, {bad} with non-finite, negative or out-of-range values -> {}",
+        rows.len(),
+        path.display()
+    );
+    if bad > 0 {
+        anyhow::bail!("{bad} runs produced non-finite, negative or out-of-range values");
+    }
+    Ok(())
+}
+
 fn analyze(a: AnalyzeArgs) -> Result<()> {
     let scene = load_scene(&a.scene, a.force_alpha)?;
     let opts = RenderOptions {
@@ -200,6 +273,7 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Render(a) => render(a),
         Command::Analyze(a) => analyze(a),
+        Command::Stability(a) => stability(a),
         Command::Scenes => {
             for p in presets::PRESETS {
                 let params: Vec<String> =
