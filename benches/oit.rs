@@ -47,14 +47,18 @@ fn fragment_stage(c: &mut Criterion) {
         .enumerate()
         .filter_map(|(i, s)| {
             let mut hit = None;
-            s.tri.raster(s.tri.x0, s.tri.y0, s.tri.x1, s.tri.y1, |x, y, _| {
-                hit.get_or_insert((i, x, y));
-            });
+            s.tri
+                .raster(s.tri.x0, s.tri.y0, s.tri.x1, s.tri.y1, |x, y, _| {
+                    hit.get_or_insert((i, x, y));
+                });
             hit
         })
         .take(1000)
         .collect();
-    let params = ShadeParams { opacity: OpacityModel::Exact, grazing: false };
+    let params = ShadeParams {
+        opacity: OpacityModel::Exact,
+        grazing: false,
+    };
     c.bench_function("fragment stage/1000 fragments, all models", |b| {
         b.iter(|| {
             for &(i, x, y) in &samples {
@@ -75,7 +79,12 @@ fn abuffer_resolve(c: &mut Criterion) {
             ((s >> 34) << 32) | i as u64
         })
         .collect();
-    let frag = Fragment { color: [0.1, 0.2, 0.3], opacity: [0.2; 3], depth: 0.5, prim: 0 };
+    let frag = Fragment {
+        color: [0.1, 0.2, 0.3],
+        opacity: [0.2; 3],
+        depth: 0.5,
+        prim: 0,
+    };
     c.bench_function("abuffer resolve/1024 pixels x 16 fragments", |b| {
         b.iter(|| {
             let mut k = keys.clone();
@@ -91,12 +100,34 @@ fn strategies(c: &mut Criterion) {
     let renderer = oit::cpu::CpuRenderer::new(None).unwrap();
     let mut g = c.benchmark_group("frame/spheres:count=27 256x256");
     g.sample_size(20);
-    for strategy in [Strategy::ABuffer, Strategy::PainterObject, Strategy::PainterTriangle, Strategy::Peel { max_layers: None }, Strategy::Peel { max_layers: Some(4) }, Strategy::Auto] {
-        let opts = RenderOptions { strategy, width: 256, height: 256, ..RenderOptions::default() };
-        g.bench_function(strategy.label(), |b| b.iter(|| black_box(renderer.render(&scene, &opts).unwrap())));
+    for strategy in [
+        Strategy::ABuffer,
+        Strategy::PainterObject,
+        Strategy::PainterTriangle,
+        Strategy::Peel { max_layers: None },
+        Strategy::Peel {
+            max_layers: Some(4),
+        },
+        Strategy::Auto,
+    ] {
+        let opts = RenderOptions {
+            strategy,
+            width: 256,
+            height: 256,
+            ..RenderOptions::default()
+        };
+        g.bench_function(strategy.label(), |b| {
+            b.iter(|| black_box(renderer.render(&scene, &opts).unwrap()))
+        });
     }
     g.finish();
 }
 
-criterion_group!(benches, rasterizer, fragment_stage, abuffer_resolve, strategies);
+criterion_group!(
+    benches,
+    rasterizer,
+    fragment_stage,
+    abuffer_resolve,
+    strategies
+);
 criterion_main!(benches);

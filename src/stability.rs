@@ -226,7 +226,8 @@ mod tests {
         };
         let r = closed_form(&s, OpacityModel::Exact, [0.0, 0.0, 1.0, 1.0]);
         for (a, b) in r.iter().zip([0.45, 0.2475, 0.3025, 1.0]) {
-            assert!((a - b).abs() < 1e-12, "{r:?}");
+            // alpha is the f32 nearest 0.45, 1.2e-8 away: a few of those.
+            assert!((a - b).abs() < 5e-8, "{r:?}");
         }
     }
 }

@@ -4,7 +4,12 @@
 use oit::stability::{run_case, CASES};
 use oit::{Backend, OpacityModel, Strategy};
 
-const STRATEGIES: [Strategy; 4] = [Strategy::ABuffer, Strategy::PainterTriangle, Strategy::PainterObject, Strategy::Auto];
+const STRATEGIES: [Strategy; 4] = [
+    Strategy::ABuffer,
+    Strategy::PainterTriangle,
+    Strategy::PainterObject,
+    Strategy::Auto,
+];
 
 fn bound(case: &str) -> f64 {
     if case.starts_with("deep") {
@@ -33,7 +38,13 @@ fn extreme_cases_are_finite_and_close_to_closed_form() {
                 assert!(r.error.is_none(), "{case} {strategy}: {:?}", r.error);
                 assert_eq!(r.non_finite + r.negative + r.above_one_alpha, 0, "{r:?}");
                 if let Some(e) = r.max_abs_error {
-                    assert!(e <= bound(case), "{case} {} {}: {e} > {}", r.strategy, model.name(), bound(case));
+                    assert!(
+                        e <= bound(case),
+                        "{case} {} {}: {e} > {}",
+                        r.strategy,
+                        model.name(),
+                        bound(case)
+                    );
                 }
             }
         }
@@ -44,17 +55,48 @@ fn extreme_cases_are_finite_and_close_to_closed_form() {
 fn peeling_thousands_of_layers_matches_the_abuffer() {
     // Peeling is layers x geometry: 1024 layers keep the test short.
     let case = "deep:layers=1024,alpha=0.0078125";
-    let a = run_case(case, Strategy::ABuffer, Backend::Cpu, OpacityModel::Exact, (2, 2)).unwrap();
-    let p = run_case(case, Strategy::Peel { max_layers: None }, Backend::Cpu, OpacityModel::Exact, (2, 2)).unwrap();
-    assert_eq!(a.max_abs_error, p.max_abs_error, "peel and the A-buffer composite the same sequence");
+    let a = run_case(
+        case,
+        Strategy::ABuffer,
+        Backend::Cpu,
+        OpacityModel::Exact,
+        (2, 2),
+    )
+    .unwrap();
+    let p = run_case(
+        case,
+        Strategy::Peel { max_layers: None },
+        Backend::Cpu,
+        OpacityModel::Exact,
+        (2, 2),
+    )
+    .unwrap();
+    assert_eq!(
+        a.max_abs_error, p.max_abs_error,
+        "peel and the A-buffer composite the same sequence"
+    );
     // 1024 compositing steps: 1024 ulps of 1.
     assert!(a.max_abs_error.unwrap() <= 1024.0 * f32::EPSILON as f64);
 }
 
 #[test]
 fn coincident_layers_tie_identically_in_every_exact_strategy() {
-    let a = run_case("coplanar", Strategy::ABuffer, Backend::Cpu, OpacityModel::Exact, (4, 4)).unwrap();
-    let p = run_case("coplanar", Strategy::Peel { max_layers: None }, Backend::Cpu, OpacityModel::Exact, (4, 4)).unwrap();
+    let a = run_case(
+        "coplanar",
+        Strategy::ABuffer,
+        Backend::Cpu,
+        OpacityModel::Exact,
+        (4, 4),
+    )
+    .unwrap();
+    let p = run_case(
+        "coplanar",
+        Strategy::Peel { max_layers: None },
+        Backend::Cpu,
+        OpacityModel::Exact,
+        (4, 4),
+    )
+    .unwrap();
     assert_eq!(a.max_abs_error, p.max_abs_error);
     // Exactly coincident: the closed form's tie rule (submission order) is the renderers'.
     assert!(a.max_abs_error.unwrap() < 1e-6);

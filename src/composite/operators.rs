@@ -1,5 +1,7 @@
 //! The over and under operators on premultiplied colour with per-channel
-//! opacity: one line each.
+//! opacity: one line each. Plain multiply and add, not `mul_add`: without
+//! an FMA target feature `mul_add` is a slow library call, and the GPU is
+//! free to fuse either way (the CPU/GPU tolerance covers it).
 
 use crate::fragment::Fragment;
 use glam::Vec3;
@@ -33,7 +35,7 @@ impl Accum {
 pub fn under(acc: Accum, f: &Fragment) -> Accum {
     let (c, a) = (Vec3::from(f.color), Vec3::from(f.opacity));
     Accum {
-        color: acc.transmittance.mul_add(c, acc.color),
+        color: acc.transmittance * c + acc.color,
         transmittance: acc.transmittance * (Vec3::ONE - a),
     }
 }
@@ -45,7 +47,7 @@ pub fn over(f: &Fragment, dst: Accum) -> Accum {
     let (c, a) = (Vec3::from(f.color), Vec3::from(f.opacity));
     let t = Vec3::ONE - a;
     Accum {
-        color: t.mul_add(dst.color, c),
+        color: t * dst.color + c,
         transmittance: t * dst.transmittance,
     }
 }
@@ -54,9 +56,7 @@ pub fn over(f: &Fragment, dst: Accum) -> Accum {
 /// per-channel transmittance the alpha is `1 - mean(T) * (1 - base.a)`.
 #[inline]
 pub fn finish(acc: Accum, base: [f32; 4]) -> [f32; 4] {
-    let c = acc
-        .transmittance
-        .mul_add(Vec3::new(base[0], base[1], base[2]), acc.color);
+    let c = acc.transmittance * Vec3::new(base[0], base[1], base[2]) + acc.color;
     let t = (acc.transmittance.x + acc.transmittance.y + acc.transmittance.z) / 3.0;
     [c.x, c.y, c.z, 1.0 - t * (1.0 - base[3])]
 }

@@ -286,18 +286,9 @@ fn hue(i: u32, n: u32) -> Vec3 {
     let h = i as f32 / n.max(1) as f32 * 6.0;
     let f = |k: f32| {
         let x = (h + k).rem_euclid(6.0);
-        (x - 3.0).abs().sub_one_clamp()
+        ((x - 3.0).abs() - 1.0).clamp(0.0, 1.0)
     };
     Vec3::new(f(0.0), f(4.0), f(2.0)) * 0.85 + Vec3::splat(0.1)
-}
-
-trait Clamp01 {
-    fn sub_one_clamp(self) -> f32;
-}
-impl Clamp01 for f32 {
-    fn sub_one_clamp(self) -> f32 {
-        (self - 1.0).clamp(0.0, 1.0)
-    }
 }
 
 fn camera(eye: Vec3, target: Vec3, znear: f32, zfar: f32) -> Option<Camera> {

@@ -85,12 +85,7 @@ pub fn make_fragment(
     prim: u32,
 ) -> Fragment {
     let opacity = if material.is_translucent() {
-        let tau = opacity::optical_depth(alpha, material.absorption, material.thickness, path);
-        Vec3::new(
-            model.opacity(tau.x),
-            model.opacity(tau.y),
-            model.opacity(tau.z),
-        )
+        opacity::slab_opacity(model, alpha, material.absorption, material.thickness, path)
     } else {
         Vec3::ONE
     };
