@@ -19,6 +19,7 @@
 //! assert_eq!(frame.count_invalid(), 0);
 //! ```
 
+pub mod compare;
 pub mod composite;
 pub mod cpu;
 pub mod error;

@@ -1,0 +1,85 @@
+//! `oit compare`: render a scene with several strategies, measure each
+//! against the CPU A-buffer reference, and write images, error maps and
+//! `report.json` into a folder; print the table.
+
+use anyhow::{bail, Context, Result};
+use oit::compare::{self, OpacityChoice};
+use oit::{Backend, RenderOptions, Scene, Strategy};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `oit compare`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// A preset (`spheres`, `stack`, `cyclic`, with parameters as in
+    /// `spheres:count=512`) or a `.gltf` / `.glb` file.
+    #[arg(long)]
+    pub scene: String,
+    /// Back end of the compared runs (the reference is always the CPU).
+    #[arg(long, default_value = "cpu")]
+    pub backend: Backend,
+    /// Strategies, comma separated (`abuffer,peel:4`); default: abuffer,
+    /// painter-object, painter-triangle, peel, peel:1, peel:2, peel:4.
+    #[arg(long, value_delimiter = ',')]
+    pub strategies: Option<Vec<Strategy>>,
+    /// Opacity models: exact, linear or both; default: exact, plus the
+    /// A-buffer with linear opacity when no strategies are given.
+    #[arg(long)]
+    pub opacity: Option<OpacityChoice>,
+    /// Frame size, WxH.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
+    /// Make every material translucent with this opacity in [0, 1].
+    #[arg(long)]
+    pub force_alpha: Option<f32>,
+    /// Folder for the images and report.json (created if missing).
+    #[arg(long)]
+    pub out_dir: PathBuf,
+}
+
+/// Runs `oit compare`.
+pub fn run(args: Args) -> Result<()> {
+    let mut scene = load_scene(&args.scene)?;
+    if let Some(alpha) = args.force_alpha {
+        scene.force_alpha(alpha)?;
+    }
+    let (width, height) = oit::options::parse_size(&args.size)?;
+    let mut base = RenderOptions::default();
+    base.width = width;
+    base.height = height;
+    let runs = compare::run_set(args.backend, args.strategies.as_deref(), args.opacity);
+    let report =
+        compare::run_comparison(&scene, &args.scene, &base, &runs, &args.out_dir, |line| {
+            eprintln!("{line}")
+        })
+        .with_context(|| format!("comparing strategies on '{}'", args.scene))?;
+    println!(
+        "scene {} at {width}x{height}, reference: cpu abuffer exact",
+        args.scene
+    );
+    print!("{}", compare::format_table(&report));
+    println!("wrote {}", args.out_dir.display());
+    Ok(())
+}
+
+/// A scene from a file (a name ending in `.gltf` / `.glb`, or any existing
+/// file) or a preset spec.
+fn load_scene(spec: &str) -> Result<Scene> {
+    let path = Path::new(spec);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("gltf" | "glb")) || path.is_file() {
+        return load_gltf(path);
+    }
+    oit::scene::presets::build(spec).with_context(|| format!("building the preset '{spec}'"))
+}
+
+/// Wiring point for `oit::scene::gltf::load(path)`, which is not in this
+/// branch yet.
+fn load_gltf(path: &Path) -> Result<Scene> {
+    bail!(
+        "{}: glTF loading is not wired into `oit compare` yet",
+        path.display()
+    )
+}

@@ -1,0 +1,197 @@
+//! Error maps: a heat map of the per-pixel error of a test frame against the
+//! reference, with a legend strip that gives its scale.
+//!
+//! 1. **What is mapped.** Each pixel's largest channel error
+//!    ([`pixel_error`]), divided by the scale and clamped to [0, 1], through
+//!    the [`viridis`] colour map (perceptually uniform, ordered in lightness,
+//!    readable by colour-blind viewers and in grey scale).
+//! 2. **Scale.** Given, or the largest error of the frame's finite pixels.
+//!    A frame without error maps uniformly to the bottom colour, and the
+//!    legend says 0.
+//! 3. **Non-finite pixels** (a NaN or infinity in either frame) are painted
+//!    [`NON_FINITE_COLOUR`], outside the colour map, and do not set the
+//!    scale: one NaN would otherwise wash the rest of the map out.
+//! 4. **Layout.** The map keeps the frame's pixels one to one at the top
+//!    left; a legend strip of [`legend_height`] rows sits below it: a
+//!    gradient bar, ticks at 0, half and full scale, and their labels in the
+//!    built-in [`font`](super::font). The image is widened (with the legend
+//!    background) when the frame is too narrow for the labels; see
+//!    [`error_map_size`]. Text and strip grow with wide frames so that they
+//!    stay readable.
+
+use super::font;
+use super::metrics::{check_same_size, pixel_error};
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+use image::{Rgba, RgbaImage};
+
+/// Background of the legend strip (and of any widening of the image).
+pub const LEGEND_BACKGROUND: Rgba<u8> = Rgba([24, 24, 24, 255]);
+/// Colour of ticks and labels.
+pub const LEGEND_TEXT: Rgba<u8> = Rgba([235, 235, 235, 255]);
+/// Colour of pixels whose error is not finite.
+pub const NON_FINITE_COLOUR: Rgba<u8> = Rgba([255, 0, 255, 255]);
+
+/// Viridis (van der Walt and Smith, matplotlib's default colour map), ten
+/// sRGB control points at equal spacing from 0 to 1, interpolated linearly.
+const VIRIDIS: [[u8; 3]; 10] = [
+    [0x44, 0x01, 0x54],
+    [0x48, 0x28, 0x78],
+    [0x3E, 0x4A, 0x89],
+    [0x31, 0x68, 0x8E],
+    [0x26, 0x82, 0x8E],
+    [0x1F, 0x9E, 0x89],
+    [0x35, 0xB7, 0x79],
+    [0x6D, 0xCD, 0x59],
+    [0xB4, 0xDE, 0x2C],
+    [0xFD, 0xE7, 0x25],
+];
+
+/// Frame widths per step of the legend's text scale (1 up to 255 pixels, 2 up to 511...).
+const WIDTH_PER_TEXT_SCALE: u32 = 256;
+/// Largest text scale.
+const MAX_TEXT_SCALE: u32 = 4;
+/// Narrowest legend, in pixels at text scale 1: room for "0", a middle and a
+/// full-scale label such as "1.6e-2" and "3.1e-2", with margins.
+const MIN_LEGEND_WIDTH: u32 = 128;
+/// Legend geometry at text scale 1, in pixels.
+const MARGIN: u32 = 4;
+const BAR_HEIGHT: u32 = 10;
+const TICK_LENGTH: u32 = 2;
+const LABEL_GAP: u32 = 2;
+
+/// The viridis colour of `t` in [0, 1] (clamped; NaN gives the bottom colour).
+pub fn viridis(t: f32) -> [u8; 3] {
+    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+    let pos = t * (VIRIDIS.len() - 1) as f32;
+    let i = (pos.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = pos - i as f32;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    std::array::from_fn(|c| {
+        (f32::from(a[c]) + (f32::from(b[c]) - f32::from(a[c])) * f).round() as u8
+    })
+}
+
+/// Label of a tick value: `0`, or two significant digits in scientific
+/// notation (`3.1e-2`).
+pub fn format_tick(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+fn text_scale(width: u32) -> u32 {
+    (width / WIDTH_PER_TEXT_SCALE).clamp(1, MAX_TEXT_SCALE)
+}
+
+/// Rows of the legend strip below a map of a frame `width` pixels wide.
+pub fn legend_height(width: u32) -> u32 {
+    (2 * MARGIN + BAR_HEIGHT + TICK_LENGTH + LABEL_GAP + font::GLYPH_HEIGHT) * text_scale(width)
+}
+
+/// Size of the error map of a `width` x `height` frame: at least the frame's
+/// width (more when the legend needs it), and the frame's height plus
+/// [`legend_height`].
+pub fn error_map_size(width: u32, height: u32) -> (u32, u32) {
+    (
+        width.max(MIN_LEGEND_WIDTH * text_scale(width)),
+        height + legend_height(width),
+    )
+}
+
+/// The error map of `test` against `reference` (see the module docs).
+///
+/// `scale`: the error shown as the top colour; `None` takes the largest
+/// finite error of the frame. Errors when the frames differ in size or the
+/// scale is not a positive finite number.
+pub fn error_map(test: &Frame, reference: &Frame, scale: Option<f32>) -> Result<RgbaImage> {
+    check_same_size(test, reference)?;
+    if let Some(s) = scale {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::InvalidOption {
+                option: "error scale",
+                message: format!("{s} is not a positive finite number"),
+            });
+        }
+    }
+    let errors: Vec<Option<f64>> = test
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(t, r)| {
+            let finite = t.iter().chain(r).all(|v| v.is_finite());
+            finite.then(|| pixel_error(*t, *r))
+        })
+        .collect();
+    let max = scale
+        .map(f64::from)
+        .unwrap_or_else(|| errors.iter().flatten().copied().fold(0.0, f64::max));
+
+    let (w, h) = (test.width, test.height);
+    let (out_w, out_h) = error_map_size(w, h);
+    let mut img = RgbaImage::from_pixel(out_w, out_h, LEGEND_BACKGROUND);
+    for (i, e) in errors.iter().enumerate() {
+        let colour = match e {
+            Some(e) => {
+                let t = if max > 0.0 { (e / max).min(1.0) } else { 0.0 };
+                let [r, g, b] = viridis(t as f32);
+                Rgba([r, g, b, 255])
+            }
+            None => NON_FINITE_COLOUR,
+        };
+        img.put_pixel(i as u32 % w, i as u32 / w, colour);
+    }
+    draw_legend(&mut img, h, text_scale(w), max);
+    Ok(img)
+}
+
+/// Draws the legend strip, whose top row is `top`, for a scale of `max`.
+fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
+    let (m, s64) = (i64::from(MARGIN * s), i64::from(s));
+    let x0 = m;
+    let x1 = i64::from(img.width()) - m;
+    let bar_top = i64::from(top) + m;
+    let bar_h = i64::from(BAR_HEIGHT * s);
+    let span = (x1 - x0 - 1).max(1);
+    for x in x0..x1 {
+        let [r, g, b] = viridis((x - x0) as f32 / span as f32);
+        font::fill_rect(img, x, bar_top, 1, bar_h, Rgba([r, g, b, 255]));
+    }
+
+    let tick_top = bar_top + bar_h;
+    let label_top = tick_top + i64::from((TICK_LENGTH + LABEL_GAP) * s);
+    let tick_x = |f: f64| x0 + (f * span as f64).round() as i64;
+    let mut ticks = vec![(0.0, format_tick(0.0))];
+    if max > 0.0 {
+        ticks.push((1.0, format_tick(max)));
+        ticks.push((0.5, format_tick(max * 0.5)));
+    }
+    // Labels are placed left to right without overlap: the first at the
+    // bar's left end, the full-scale one ending at its right end, the middle
+    // one centred when it fits between them.
+    let mut placed: Vec<(i64, i64)> = Vec::new();
+    for (f, label) in ticks {
+        let x = tick_x(f);
+        let tw = i64::from(font::text_width(&label, s));
+        let lx = (x - tw / 2).clamp(x0, (x1 - tw).max(x0));
+        let gap = i64::from(font::ADVANCE * s);
+        if placed
+            .iter()
+            .any(|&(a, b)| lx < b + gap && a < lx + tw + gap)
+        {
+            continue;
+        }
+        placed.push((lx, lx + tw));
+        font::fill_rect(
+            img,
+            (x - s64 / 2).clamp(x0, (x1 - s64).max(x0)),
+            tick_top,
+            s64,
+            i64::from(TICK_LENGTH * s),
+            LEGEND_TEXT,
+        );
+        font::draw_text(img, lx, label_top, &label, s, LEGEND_TEXT);
+    }
+}

@@ -1,0 +1,211 @@
+//! The comparison report: what `report.json` holds, and the terminal table.
+//!
+//! # `report.json`
+//!
+//! One JSON object, written pretty-printed:
+//!
+//! | key | type | meaning |
+//! |---|---|---|
+//! | `scene` | string | the scene as the user named it (preset spec or file) |
+//! | `width`, `height` | integer | frame size in pixels |
+//! | `reference` | object | how the ground truth was rendered: `backend`, `strategy`, `opacity` (strings; always `cpu`, `abuffer`, `exact`) |
+//! | `runs` | array | one object per compared render, in the order run |
+//!
+//! Each run, in this order (these ten fields are the contract: never removed
+//! or renamed; consumers must ignore fields they do not know):
+//!
+//! | key | type | meaning |
+//! |---|---|---|
+//! | `label` | string | `<strategy>-<opacity>`, e.g. `peel:4-exact` |
+//! | `backend` | string | `cpu` or `gpu` |
+//! | `strategy` | string | as the CLI writes it: `abuffer`, `painter-object`, `painter-triangle`, `peel`, `peel:K` |
+//! | `opacity` | string | `exact` or `linear` |
+//! | `time_ms` | float | wall-clock time of the render, milliseconds |
+//! | `rmse` | float | root mean square error over all RGBA channel values (linear, premultiplied) |
+//! | `max_abs` | float | largest absolute channel error |
+//! | `psnr_db` | float or null | PSNR in dB with peak 1; null when identical to the reference |
+//! | `bad_pixels` | integer | pixels whose largest channel error exceeds 1/255 |
+//! | `fragments` | integer | translucent fragments that reached the compositor |
+//!
+//! Then these additions:
+//!
+//! | key | type | meaning |
+//! |---|---|---|
+//! | `flip` | float | mean FLIP error in [0, 1] (see [`metrics`](super::metrics)) |
+//! | `mean_abs` | float | mean absolute channel error |
+//! | `non_finite` | integer | NaN or infinite channel values in the render (each counted as error 1) |
+//! | `peak_bytes` | integer | peak bytes of per-frame compositing storage |
+//! | `layers` | integer | layers composited (peeling passes that produced a fragment) |
+//! | `left_out` | integer | translucent fragments the strategy left out (`peel:K`) |
+//! | `gpu_time_ms` | float or null | GPU time from timestamp queries; null where there is none |
+//! | `image` | string | file name of the render, in the report's folder |
+//! | `error_image` | string | file name of its error map, in the report's folder |
+
+use super::metrics::ErrorStats;
+use crate::frame::Frame;
+use serde::{Deserialize, Serialize};
+
+/// The whole report (see the module docs for the JSON form).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// The scene as named by the user.
+    pub scene: String,
+    /// Frame width in pixels.
+    pub width: u32,
+    /// Frame height in pixels.
+    pub height: u32,
+    /// How the reference was rendered.
+    pub reference: ReferenceInfo,
+    /// The compared renders, in order.
+    pub runs: Vec<RunReport>,
+}
+
+/// How the reference was rendered.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ReferenceInfo {
+    /// Back end name.
+    pub backend: String,
+    /// Strategy label.
+    pub strategy: String,
+    /// Opacity model name.
+    pub opacity: String,
+}
+
+/// One compared render.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// `<strategy>-<opacity>`.
+    pub label: String,
+    /// Back end name.
+    pub backend: String,
+    /// Strategy label (`peel:4`).
+    pub strategy: String,
+    /// Opacity model name.
+    pub opacity: String,
+    /// Wall-clock render time, milliseconds.
+    pub time_ms: f64,
+    /// See [`ErrorStats::rmse`].
+    pub rmse: f64,
+    /// See [`ErrorStats::max_abs`].
+    pub max_abs: f64,
+    /// See [`ErrorStats::psnr_db`].
+    pub psnr_db: Option<f64>,
+    /// See [`ErrorStats::bad_pixels`].
+    pub bad_pixels: u64,
+    /// Translucent fragments composited.
+    pub fragments: u64,
+    /// See [`ErrorStats::flip`].
+    pub flip: f64,
+    /// See [`ErrorStats::mean_abs`].
+    pub mean_abs: f64,
+    /// See [`ErrorStats::non_finite`].
+    pub non_finite: u64,
+    /// Peak bytes of compositing storage.
+    pub peak_bytes: u64,
+    /// Layers composited.
+    pub layers: u32,
+    /// Fragments left out by the strategy.
+    pub left_out: u64,
+    /// GPU time, milliseconds, where measured.
+    pub gpu_time_ms: Option<f64>,
+    /// File name of the render.
+    pub image: String,
+    /// File name of the error map.
+    pub error_image: String,
+}
+
+impl RunReport {
+    /// The run's entry from its identity, its frame and its errors.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        label: &str,
+        backend: &str,
+        strategy: &str,
+        opacity: &str,
+        frame: &Frame,
+        stats: &ErrorStats,
+        image: String,
+        error_image: String,
+    ) -> RunReport {
+        RunReport {
+            label: label.into(),
+            backend: backend.into(),
+            strategy: strategy.into(),
+            opacity: opacity.into(),
+            time_ms: frame.timing.wall_ms,
+            rmse: stats.rmse,
+            max_abs: stats.max_abs,
+            psnr_db: stats.psnr_db,
+            bad_pixels: stats.bad_pixels,
+            fragments: frame.stats.fragments,
+            flip: stats.flip,
+            mean_abs: stats.mean_abs,
+            non_finite: stats.non_finite,
+            peak_bytes: frame.stats.peak_bytes,
+            layers: frame.stats.layers,
+            left_out: frame.stats.left_out,
+            gpu_time_ms: frame.timing.gpu_ms,
+            image,
+            error_image,
+        }
+    }
+}
+
+/// The runs as an aligned text table, one header row, a rule, and one row
+/// per run: label, time ms, rmse, max abs, psnr dB (`inf` when identical),
+/// bad px, fragments, flip. Every line has the same width.
+pub fn format_table(report: &Report) -> String {
+    const HEADER: [&str; 8] = [
+        "label",
+        "time ms",
+        "rmse",
+        "max abs",
+        "psnr dB",
+        "bad px",
+        "fragments",
+        "flip",
+    ];
+    let rows: Vec<[String; 8]> = report
+        .runs
+        .iter()
+        .map(|r| {
+            [
+                r.label.clone(),
+                format!("{:.2}", r.time_ms),
+                format!("{:.3e}", r.rmse),
+                format!("{:.3e}", r.max_abs),
+                r.psnr_db
+                    .map_or_else(|| "inf".into(), |p| format!("{p:.2}")),
+                r.bad_pixels.to_string(),
+                r.fragments.to_string(),
+                format!("{:.4}", r.flip),
+            ]
+        })
+        .collect();
+    let mut widths = HEADER.map(|h| h.chars().count());
+    for row in &rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let line = |cells: [&str; 8]| {
+        let mut s = String::new();
+        for (i, (cell, w)) in cells.iter().zip(widths).enumerate() {
+            if i == 0 {
+                s.push_str(&format!("{cell:<w$}"));
+            } else {
+                s.push_str(&format!("  {cell:>w$}"));
+            }
+        }
+        s
+    };
+    let mut out = line(HEADER);
+    out.push('\n');
+    out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
+    out.push('\n');
+    for row in &rows {
+        out.push_str(&line(std::array::from_fn(|i| row[i].as_str())));
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,478 @@
+//! Tests of `oit::compare`: metrics with hand-computed answers, error maps,
+//! the report.json contract, and a whole comparison of a tiny scene.
+
+use glam::{Vec3, Vec4};
+use oit::compare::errormap::{error_map_size, viridis, LEGEND_BACKGROUND, NON_FINITE_COLOUR};
+use oit::compare::report::{format_table, Report};
+use oit::compare::{compare, error_map, run_comparison, run_set, OpacityChoice, RunSpec};
+use oit::scene::{AlphaMode, Camera, Material, Mesh};
+use oit::{Backend, Frame, OpacityModel, RenderOptions, Scene, Strategy};
+use std::path::PathBuf;
+
+fn grey(w: u32, h: u32) -> Frame {
+    // 0.25 and 0.75 are exact in binary, so differences below are exact too.
+    Frame::filled(w, h, [0.25, 0.25, 0.25, 1.0])
+}
+
+#[test]
+fn identical_frames_have_no_error() {
+    let f = grey(8, 8);
+    let s = compare(&f, &f).unwrap();
+    assert_eq!(s.rmse, 0.0);
+    assert_eq!(s.max_abs, 0.0);
+    assert_eq!(s.mean_abs, 0.0);
+    assert_eq!(s.psnr_db, None);
+    assert_eq!(s.bad_pixels, 0);
+    assert_eq!(s.non_finite, 0);
+    assert_eq!(s.flip, 0.0);
+}
+
+#[test]
+fn one_channel_off_by_half() {
+    let reference = grey(4, 4);
+    let mut test = reference.clone();
+    test.pixels[9][0] = 0.75;
+    let s = compare(&test, &reference).unwrap();
+    assert_eq!(s.max_abs, 0.5);
+    assert_eq!(s.bad_pixels, 1);
+    // One error of 0.5 among 4 * 16 = 64 values: mse = 0.25 / 64 = 1/256, rmse = 1/16.
+    // Tolerance: a few f64 ulps of sqrt and division.
+    assert!((s.rmse - 1.0 / 16.0).abs() < 1e-15, "{}", s.rmse);
+    assert!((s.mean_abs - 0.5 / 64.0).abs() < 1e-15, "{}", s.mean_abs);
+    // psnr = 10 log10(256); tolerance: f64 rounding of log10.
+    let psnr = s.psnr_db.unwrap();
+    assert!((psnr - 10.0 * 256f64.log10()).abs() < 1e-12, "{psnr}");
+    assert!(s.flip > 0.0 && s.flip <= 1.0, "{}", s.flip);
+}
+
+#[test]
+fn error_below_the_bad_pixel_threshold_is_not_bad() {
+    let reference = Frame::filled(2, 2, [0.0; 4]);
+    let mut test = reference.clone();
+    // Half a step of an 8-bit channel: below 1/255, so not bad.
+    test.pixels[0][1] = 0.5 / 255.0;
+    let s = compare(&test, &reference).unwrap();
+    assert_eq!(s.bad_pixels, 0);
+    assert!(s.max_abs > 0.0);
+}
+
+#[test]
+fn non_finite_values_are_reported_not_propagated() {
+    let reference = grey(4, 4);
+    let mut test = reference.clone();
+    test.pixels[3][2] = f32::NAN;
+    test.pixels[7][1] = f32::INFINITY;
+    let s = compare(&test, &reference).unwrap();
+    assert_eq!(s.non_finite, 2);
+    assert_eq!(s.bad_pixels, 2);
+    assert_eq!(s.max_abs, 1.0);
+    // Two errors of 1 among 64 values: rmse = sqrt(2/64). Tolerance: f64 rounding of sqrt.
+    assert!(
+        (s.rmse - (2.0f64 / 64.0).sqrt()).abs() < 1e-15,
+        "{}",
+        s.rmse
+    );
+    for v in [s.rmse, s.max_abs, s.mean_abs, s.flip, s.psnr_db.unwrap()] {
+        assert!(v.is_finite(), "{s:?}");
+    }
+}
+
+#[test]
+fn size_mismatch_names_both_sizes() {
+    let e = compare(&grey(4, 4), &grey(8, 4)).unwrap_err().to_string();
+    assert!(e.contains("4x4") && e.contains("8x4"), "{e}");
+    let e = error_map(&grey(4, 4), &grey(8, 4), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("4x4") && e.contains("8x4"), "{e}");
+    assert!(compare(&grey(0, 0), &grey(0, 0)).is_err());
+    let mut short = grey(4, 4);
+    short.pixels.pop();
+    assert!(compare(&short, &grey(4, 4)).is_err());
+}
+
+#[test]
+fn flip_handles_tiny_frames() {
+    for (w, h) in [(1, 1), (3, 2), (1, 17)] {
+        let reference = grey(w, h);
+        let mut test = reference.clone();
+        test.pixels[0] = [1.0, 0.0, 0.0, 1.0];
+        let s = compare(&test, &reference).unwrap();
+        assert!(s.flip.is_finite() && s.flip > 0.0, "{w}x{h}: {}", s.flip);
+    }
+}
+
+#[test]
+fn error_map_colours_and_legend() {
+    let (w, h) = (64, 48);
+    let reference = grey(w, h);
+    let mut test = reference.clone();
+    test.pixels[(10 * w + 20) as usize][1] = 0.75; // error 0.5, the largest
+    test.pixels[(30 * w + 5) as usize][3] = 0.75; // alpha 1 -> 0.75: error 0.25, half scale
+    let img = error_map(&test, &reference, None).unwrap();
+    assert_eq!(img.dimensions(), error_map_size(w, h));
+    assert!(img.width() >= w && img.height() > h);
+
+    let rgb = |x: u32, y: u32| {
+        let p = img.get_pixel(x, y).0;
+        [p[0], p[1], p[2]]
+    };
+    assert_eq!(
+        rgb(20, 10),
+        viridis(1.0),
+        "largest error maps to the top colour"
+    );
+    assert_eq!(viridis(1.0), [0xFD, 0xE7, 0x25]);
+    assert_eq!(rgb(5, 30), viridis(0.5));
+    assert_eq!(rgb(0, 0), viridis(0.0));
+
+    // The legend strip: more than background, with the gradient's top colour
+    // and some label (light grey) pixels in it.
+    let legend: Vec<[u8; 4]> = (h..img.height())
+        .flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+        .map(|(x, y)| img.get_pixel(x, y).0)
+        .collect();
+    let non_bg = legend.iter().filter(|p| **p != LEGEND_BACKGROUND.0).count();
+    assert!(non_bg > legend.len() / 10, "{non_bg} of {}", legend.len());
+    assert!(legend.iter().any(|p| p[..3] == viridis(1.0)));
+    assert!(
+        legend
+            .iter()
+            .any(|p| p[0] > 200 && p[0] == p[1] && p[1] == p[2]),
+        "no label pixels"
+    );
+
+    // A fixed scale of 1: the 0.5 error sits at half scale.
+    let img = error_map(&test, &reference, Some(1.0)).unwrap();
+    assert_eq!(&img.get_pixel(20, 10).0[..3], &viridis(0.5));
+    assert!(error_map(&test, &reference, Some(0.0)).is_err());
+    assert!(error_map(&test, &reference, Some(f32::NAN)).is_err());
+}
+
+#[test]
+fn error_map_of_identical_frames_is_uniform_and_flags_nan() {
+    let reference = grey(8, 8);
+    let img = error_map(&reference, &reference, None).unwrap();
+    assert_eq!(img.dimensions(), error_map_size(8, 8));
+    // Narrow frames get a wider image so that the labels fit.
+    assert!(img.width() > 8);
+    for y in 0..8 {
+        for x in 0..8 {
+            assert_eq!(&img.get_pixel(x, y).0[..3], &viridis(0.0));
+        }
+    }
+    let mut test = reference.clone();
+    test.pixels[0][0] = f32::NAN;
+    let img = error_map(&test, &reference, None).unwrap();
+    assert_eq!(*img.get_pixel(0, 0), NON_FINITE_COLOUR);
+    assert_eq!(
+        &img.get_pixel(1, 0).0[..3],
+        &viridis(0.0),
+        "a NaN does not set the scale"
+    );
+}
+
+/// Two overlapping unlit translucent quads (red in front of blue, alpha 0.5)
+/// filling the middle of the view.
+fn two_quads() -> Scene {
+    let quad = |z: f32, material: usize, name: &str| {
+        let positions = vec![
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(-1.0, 1.0, z),
+        ];
+        Mesh {
+            name: name.into(),
+            normals: vec![Vec3::Z; 4],
+            positions,
+            indices: vec![[0, 1, 2], [0, 2, 3]],
+            material,
+            ..Default::default()
+        }
+    };
+    let blend = |name: &str, colour: Vec4| Material {
+        name: name.into(),
+        base_color: colour,
+        alpha_mode: AlphaMode::Blend,
+        unlit: true,
+        double_sided: true,
+        ..Default::default()
+    };
+    Scene {
+        name: "two quads".into(),
+        meshes: vec![quad(-0.5, 1, "back"), quad(0.0, 0, "front")],
+        materials: vec![
+            blend("red", Vec4::new(1.0, 0.0, 0.0, 0.5)),
+            blend("blue", Vec4::new(0.0, 0.0, 1.0, 0.5)),
+        ],
+        camera: Some(Camera {
+            eye: Vec3::new(0.0, 0.0, 3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            yfov: 60f32.to_radians(),
+            znear: 0.1,
+            zfar: 10.0,
+        }),
+        ..Default::default()
+    }
+}
+
+/// Reports equal up to float parsing: serde_json's default float parser
+/// (without its `float_roundtrip` feature) may read a printed f64 back one
+/// ulp or so off, hence a relative tolerance of a few f64 epsilons.
+fn assert_same_report(a: &Report, b: &Report) {
+    fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+        use serde_json::Value;
+        match (a, b) {
+            (Value::Number(x), Value::Number(y)) if x.is_f64() || y.is_f64() => {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                (x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(y.abs())
+            }
+            (Value::Array(x), Value::Array(y)) => {
+                x.len() == y.len() && x.iter().zip(y).all(|(x, y)| same(x, y))
+            }
+            (Value::Object(x), Value::Object(y)) => {
+                x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w)))
+            }
+            _ => a == b,
+        }
+    }
+    let (va, vb) = (
+        serde_json::to_value(a).unwrap(),
+        serde_json::to_value(b).unwrap(),
+    );
+    assert!(same(&va, &vb), "{a:?}\n!=\n{b:?}");
+}
+
+fn options(width: u32, height: u32) -> RenderOptions {
+    let mut opts = RenderOptions::default();
+    opts.width = width;
+    opts.height = height;
+    opts
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    std::env::temp_dir().join(format!("oit-{name}-{}-{nanos}", std::process::id()))
+}
+
+#[test]
+fn default_run_set() {
+    let runs = run_set(Backend::Cpu, None, None);
+    let labels: Vec<&str> = runs.iter().map(|r| r.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "abuffer-exact",
+            "painter-object-exact",
+            "painter-triangle-exact",
+            "peel-exact",
+            "peel:1-exact",
+            "peel:2-exact",
+            "peel:4-exact",
+            "abuffer-linear"
+        ]
+    );
+    assert_eq!(
+        run_set(Backend::Cpu, None, Some(OpacityChoice::Both)).len(),
+        14
+    );
+    let some = [Strategy::Peel {
+        max_layers: Some(2),
+    }];
+    let runs = run_set(Backend::Cpu, Some(&some), Some(OpacityChoice::Linear));
+    assert_eq!(
+        runs,
+        [RunSpec::new(Backend::Cpu, some[0], OpacityModel::Linear)]
+    );
+}
+
+#[test]
+fn comparison_of_two_quads_writes_everything() {
+    let dir = temp_dir("compare");
+    let opts = options(32, 32);
+    let runs = run_set(Backend::Cpu, None, None);
+    let mut lines = Vec::new();
+    let report = run_comparison(&two_quads(), "two quads", &opts, &runs, &dir, |l| {
+        lines.push(l.to_string())
+    })
+    .unwrap();
+    assert!(!lines.is_empty());
+
+    assert_eq!(report.runs.len(), runs.len());
+    assert!(dir.join("reference.png").is_file());
+    assert!(dir.join("report.json").is_file());
+    for r in &report.runs {
+        assert!(dir.join(&r.image).is_file(), "{}", r.image);
+        assert!(dir.join(&r.error_image).is_file(), "{}", r.error_image);
+        assert!(r.fragments > 0, "{}", r.label);
+    }
+    assert!(dir.join("peel_4-exact.png").is_file());
+    assert!(dir.join("peel_4-exact-error.png").is_file());
+    let by = |label: &str| report.runs.iter().find(|r| r.label == label).unwrap();
+    assert_eq!(by("abuffer-exact").rmse, 0.0);
+    assert_eq!(by("abuffer-exact").psnr_db, None);
+    // Two layers: a single peel misses the back quad, so it must be wrong
+    // where the quads overlap; peeling all of them is exact.
+    assert!(by("peel:1-exact").bad_pixels > 0);
+    assert_eq!(by("peel-exact").bad_pixels, 0);
+
+    let json = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    let back: Report = serde_json::from_str(&json).unwrap();
+    assert_same_report(&back, &report);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn duplicate_labels_are_refused() {
+    let dir = temp_dir("dup");
+    let opts = options(8, 8);
+    let runs = [
+        RunSpec::new(Backend::Cpu, Strategy::ABuffer, OpacityModel::Exact),
+        RunSpec::new(Backend::Cpu, Strategy::ABuffer, OpacityModel::Exact),
+    ];
+    assert!(run_comparison(&two_quads(), "two quads", &opts, &runs, &dir, |_| {}).is_err());
+    let mut named = RunSpec::new(Backend::Cpu, Strategy::ABuffer, OpacityModel::Exact);
+    named.label = "reference".into();
+    assert!(run_comparison(&two_quads(), "two quads", &opts, &[named], &dir, |_| {}).is_err());
+    assert!(
+        !dir.exists(),
+        "nothing written before the labels are checked"
+    );
+}
+
+#[test]
+fn report_json_has_exactly_the_contract_keys() {
+    let dir = temp_dir("json");
+    let opts = options(16, 16);
+    let runs = [
+        RunSpec::new(Backend::Cpu, Strategy::ABuffer, OpacityModel::Exact),
+        RunSpec::new(
+            Backend::Cpu,
+            Strategy::Peel {
+                max_layers: Some(1),
+            },
+            OpacityModel::Exact,
+        ),
+    ];
+    let report = run_comparison(&two_quads(), "two quads", &opts, &runs, &dir, |_| {}).unwrap();
+    let json = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let keys = |v: &serde_json::Value| -> Vec<String> {
+        let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(keys(&v), ["height", "reference", "runs", "scene", "width"]);
+    assert_eq!(v["scene"], "two quads");
+    assert_eq!(v["width"].as_u64(), Some(16));
+    assert_eq!(v["height"].as_u64(), Some(16));
+    assert_eq!(keys(&v["reference"]), ["backend", "opacity", "strategy"]);
+    assert_eq!(v["reference"]["backend"], "cpu");
+    assert_eq!(v["reference"]["strategy"], "abuffer");
+    assert_eq!(v["reference"]["opacity"], "exact");
+
+    let runs_json = v["runs"].as_array().unwrap();
+    assert_eq!(runs_json.len(), 2);
+    let required = [
+        "label",
+        "backend",
+        "strategy",
+        "opacity",
+        "time_ms",
+        "rmse",
+        "max_abs",
+        "psnr_db",
+        "bad_pixels",
+        "fragments",
+    ];
+    for r in runs_json {
+        for k in [
+            "label",
+            "backend",
+            "strategy",
+            "opacity",
+            "image",
+            "error_image",
+        ] {
+            assert!(r[k].is_string(), "{k}");
+        }
+        for k in ["time_ms", "rmse", "max_abs", "flip", "mean_abs"] {
+            assert!(r[k].is_f64(), "{k}: {}", r[k]);
+        }
+        for k in [
+            "bad_pixels",
+            "fragments",
+            "non_finite",
+            "peak_bytes",
+            "layers",
+            "left_out",
+        ] {
+            assert!(r[k].is_u64(), "{k}: {}", r[k]);
+        }
+        assert!(r["psnr_db"].is_null() || r["psnr_db"].is_f64());
+        assert!(r["gpu_time_ms"].is_null() || r["gpu_time_ms"].is_f64());
+    }
+    // The contract's fields come first, in order, as each run is written.
+    for run in &report.runs {
+        let text = serde_json::to_string(run).unwrap();
+        let pos: Vec<usize> = required
+            .iter()
+            .map(|k| text.find(&format!("\"{k}\":")).unwrap())
+            .collect();
+        assert!(pos.windows(2).all(|w| w[0] < w[1]) && pos[0] == 1, "{text}");
+    }
+    assert_eq!(runs_json[0]["label"], "abuffer-exact");
+    assert!(runs_json[0]["psnr_db"].is_null());
+    assert_eq!(runs_json[1]["label"], "peel:1-exact");
+    assert!(runs_json[1]["psnr_db"].is_f64());
+
+    let back: Report = serde_json::from_value(v).unwrap();
+    assert_same_report(&back, &report);
+}
+
+#[test]
+fn table_is_aligned() {
+    let dir = temp_dir("table");
+    let opts = options(16, 16);
+    let runs = run_set(
+        Backend::Cpu,
+        Some(&[
+            Strategy::ABuffer,
+            Strategy::Peel {
+                max_layers: Some(1),
+            },
+        ]),
+        None,
+    );
+    let report = run_comparison(&two_quads(), "two quads", &opts, &runs, &dir, |_| {}).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let table = format_table(&report);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 2 + runs.len());
+    for h in [
+        "label",
+        "time ms",
+        "rmse",
+        "max abs",
+        "psnr",
+        "bad px",
+        "fragments",
+        "flip",
+    ] {
+        assert!(lines[0].contains(h), "{h}");
+    }
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.chars().count() == lines[0].chars().count()),
+        "{table}"
+    );
+    assert!(lines[2].starts_with("abuffer-exact") && lines[2].contains("inf"));
+    assert!(lines[3].starts_with("peel:1-exact"));
+}
