@@ -236,16 +236,9 @@ pub fn run_comparison(
                 path: map_path.clone(),
                 message: e.to_string(),
             })?;
-        report.runs.push(RunReport::new(
-            &spec.label,
-            spec.backend.name(),
-            &spec.strategy.label(),
-            spec.opacity.name(),
-            frame,
-            &stats,
-            image,
-            error_image,
-        ));
+        report
+            .runs
+            .push(RunReport::new(spec, frame, &stats, image, error_image));
     }
 
     let path = out_dir.join("report.json");

@@ -42,6 +42,7 @@
 //! | `error_image` | string | file name of its error map, in the report's folder |
 
 use super::metrics::ErrorStats;
+use super::RunSpec;
 use crate::frame::Frame;
 use serde::{Deserialize, Serialize};
 
@@ -115,23 +116,20 @@ pub struct RunReport {
 }
 
 impl RunReport {
-    /// The run's entry from its identity, its frame and its errors.
-    #[allow(clippy::too_many_arguments)]
+    /// The entry of the run `spec` from its frame, its errors and the file
+    /// names of its images.
     pub fn new(
-        label: &str,
-        backend: &str,
-        strategy: &str,
-        opacity: &str,
+        spec: &RunSpec,
         frame: &Frame,
         stats: &ErrorStats,
         image: String,
         error_image: String,
     ) -> RunReport {
         RunReport {
-            label: label.into(),
-            backend: backend.into(),
-            strategy: strategy.into(),
-            opacity: opacity.into(),
+            label: spec.label.clone(),
+            backend: spec.backend.name().into(),
+            strategy: spec.strategy.label(),
+            opacity: spec.opacity.name().into(),
             time_ms: frame.timing.wall_ms,
             rmse: stats.rmse,
             max_abs: stats.max_abs,
