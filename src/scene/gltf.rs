@@ -98,7 +98,10 @@
 
 use crate::error::{Error, Result};
 use crate::frame::srgb_to_linear;
-use crate::scene::{vertex_normals, AlphaMode, Camera, Illumination, Material, Mesh, Scene, ShadingMode, Texture, Wrap};
+use crate::scene::{
+    vertex_normals, AlphaMode, Camera, Illumination, Material, Mesh, Scene, ShadingMode, Texture,
+    Wrap,
+};
 use glam::{DVec3, Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::json;
 use gltf::json::accessor::{ComponentType, GenericComponentType, Type as AccessorType};
@@ -120,8 +123,12 @@ pub const MAX_TEXTURE_SIZE: u32 = 8192;
 pub const FULL_ABSORPTION: f32 = 1e4;
 
 /// Extensions that a file may list in `extensionsRequired`.
-const SUPPORTED_REQUIRED: [&str; 4] =
-    ["KHR_materials_unlit", "KHR_materials_volume", "KHR_materials_transmission", "KHR_mesh_quantization"];
+const SUPPORTED_REQUIRED: [&str; 4] = [
+    "KHR_materials_unlit",
+    "KHR_materials_volume",
+    "KHR_materials_transmission",
+    "KHR_mesh_quantization",
+];
 
 /// What the importer left out or changed, beside the [`Scene`] it returns.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -147,9 +154,15 @@ pub fn load(path: &Path) -> Result<Scene> {
 
 /// [`load`], with the [`LoadReport`] of what was skipped or changed.
 pub fn load_with_report(path: &Path) -> Result<(Scene, LoadReport)> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let file = path.display().to_string();
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| file.clone());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| file.clone());
     let base = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -176,16 +189,29 @@ pub fn load_slice_with_report(bytes: &[u8], name: &str) -> Result<(Scene, LoadRe
     import(bytes, name.to_string(), name.to_string(), None)
 }
 
-fn import(bytes: &[u8], file: String, name: String, base: Option<&Path>) -> Result<(Scene, LoadReport)> {
-    let fail = |location: &str, message: String| Error::Gltf { file: file.clone(), location: location.into(), message };
+fn import(
+    bytes: &[u8],
+    file: String,
+    name: String,
+    base: Option<&Path>,
+) -> Result<(Scene, LoadReport)> {
+    let fail = |location: &str, message: String| Error::Gltf {
+        file: file.clone(),
+        location: location.into(),
+        message,
+    };
     let (json_bytes, bin) = split_container(bytes).map_err(|m| fail("container", m))?;
-    let root: json::Root = json::deserialize::from_slice(json_bytes).map_err(|e| fail("JSON", e.to_string()))?;
+    let root: json::Root =
+        json::deserialize::from_slice(json_bytes).map_err(|e| fail("JSON", e.to_string()))?;
     let mut im = Importer {
         file: file.clone(),
         root,
         buffers: Vec::new(),
         base,
-        scene: Scene { name, ..Scene::default() },
+        scene: Scene {
+            name,
+            ..Scene::default()
+        },
         report: LoadReport::default(),
         materials: Vec::new(),
         default_material: None,
@@ -201,7 +227,11 @@ fn import(bytes: &[u8], file: String, name: String, base: Option<&Path>) -> Resu
     im.finish_camera();
     let Importer { scene, report, .. } = im;
     scene.validate().map_err(|e| match e {
-        Error::InvalidScene { location, message } => Error::Gltf { file, location, message },
+        Error::InvalidScene { location, message } => Error::Gltf {
+            file,
+            location,
+            message,
+        },
         other => other,
     })?;
     Ok((scene, report))
@@ -216,16 +246,28 @@ fn split_container(bytes: &[u8]) -> std::result::Result<(&[u8], Option<&[u8]>), 
         // JSON glTF; a UTF-8 byte order mark is tolerated.
         return Ok((bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes), None));
     }
-    let word = |at: usize| -> Option<u32> { bytes.get(at..at + 4)?.try_into().ok().map(u32::from_le_bytes) };
+    let word = |at: usize| -> Option<u32> {
+        bytes
+            .get(at..at + 4)?
+            .try_into()
+            .ok()
+            .map(u32::from_le_bytes)
+    };
     let (Some(version), Some(length)) = (word(4), word(8)) else {
-        return Err(format!("truncated GLB header ({} bytes, 12 needed)", bytes.len()));
+        return Err(format!(
+            "truncated GLB header ({} bytes, 12 needed)",
+            bytes.len()
+        ));
     };
     if version != 2 {
         return Err(format!("GLB version {version} is not supported (only 2)"));
     }
     let length = length as usize;
     if length < 12 || length > bytes.len() {
-        return Err(format!("GLB header gives a length of {length} bytes but the data has {} (truncated file?)", bytes.len()));
+        return Err(format!(
+            "GLB header gives a length of {length} bytes but the data has {} (truncated file?)",
+            bytes.len()
+        ));
     }
     let mut at = 12;
     let mut json = None;
@@ -244,7 +286,12 @@ fn split_container(bytes: &[u8]) -> std::result::Result<(&[u8], Option<&[u8]>), 
         };
         match (chunk, kind) {
             (0, b"JSON") => json = Some(data),
-            (0, _) => return Err(format!("the first GLB chunk must be JSON, found {:?}", String::from_utf8_lossy(kind))),
+            (0, _) => {
+                return Err(format!(
+                    "the first GLB chunk must be JSON, found {:?}",
+                    String::from_utf8_lossy(kind)
+                ))
+            }
             (1, b"BIN\0") => bin = Some(data),
             // Unknown chunks are ignored, as the specification asks.
             _ => {}
@@ -300,7 +347,9 @@ fn percent_decode(uri: &str) -> Option<String> {
     let mut i = 0;
     while let Some(&c) = b.get(i) {
         if c == b'%' {
-            let hex = b.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+            let hex = b
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok());
             out.push(u8::from_str_radix(hex?, 16).ok()?);
             i += 3;
         } else {
@@ -431,7 +480,12 @@ fn blinn_phong_from_pbr(m: f32, r: f32) -> Illumination {
     let r = if r.is_nan() { 1.0 } else { r.clamp(0.0, 1.0) };
     // r = 0 gives +inf, clamped to the sharpest lobe.
     let shininess = (2.0 / r.powi(4) - 2.0).clamp(1.0, 1e4);
-    Illumination::BlinnPhong { ka, kd: 1.0 - 0.75 * m, ks: 0.04 + 0.96 * m, shininess }
+    Illumination::BlinnPhong {
+        ka,
+        kd: 1.0 - 0.75 * m,
+        ks: 0.04 + 0.96 * m,
+        shininess,
+    }
 }
 
 /// Absorption coefficient of one channel (module docs, rule 6).
@@ -479,16 +533,31 @@ fn assemble(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
 
 impl Importer<'_> {
     fn err(&self, location: impl Into<String>, message: impl Into<String>) -> Error {
-        Error::Gltf { file: self.file.clone(), location: location.into(), message: message.into() }
+        Error::Gltf {
+            file: self.file.clone(),
+            location: location.into(),
+            message: message.into(),
+        }
     }
 
     fn check_asset(&self) -> Result<()> {
         let v = &self.root.asset.version;
         if !v.starts_with("2.") {
-            return Err(self.err("asset", format!("glTF version '{v}' is not supported (only 2.x)")));
+            return Err(self.err(
+                "asset",
+                format!("glTF version '{v}' is not supported (only 2.x)"),
+            ));
         }
-        if let Some(ext) = self.root.extensions_required.iter().find(|e| !SUPPORTED_REQUIRED.contains(&e.as_str())) {
-            return Err(self.err("extensionsRequired", format!("the file requires extension {ext}, which oit does not implement")));
+        if let Some(ext) = self
+            .root
+            .extensions_required
+            .iter()
+            .find(|e| !SUPPORTED_REQUIRED.contains(&e.as_str()))
+        {
+            return Err(self.err(
+                "extensionsRequired",
+                format!("the file requires extension {ext}, which oit does not implement"),
+            ));
         }
         Ok(())
     }
@@ -498,12 +567,19 @@ impl Importer<'_> {
     fn read_uri(&self, uri: &str, location: &str) -> Result<Vec<u8>> {
         if let Some(rest) = uri.strip_prefix("data:") {
             let Some((_, payload)) = rest.split_once(";base64,") else {
-                return Err(self.err(location, "data URI without base64 encoding is not supported"));
+                return Err(self.err(
+                    location,
+                    "data URI without base64 encoding is not supported",
+                ));
             };
-            return decode_base64(payload).ok_or_else(|| self.err(location, "invalid base64 in data URI"));
+            return decode_base64(payload)
+                .ok_or_else(|| self.err(location, "invalid base64 in data URI"));
         }
         if uri.contains(':') {
-            return Err(self.err(location, format!("URI scheme of '{uri}' is not supported (only data: and relative paths)")));
+            return Err(self.err(
+                location,
+                format!("URI scheme of '{uri}' is not supported (only data: and relative paths)"),
+            ));
         }
         let Some(base) = self.base else {
             return Err(self.err(
@@ -511,9 +587,16 @@ impl Importer<'_> {
                 format!("external URI '{uri}' cannot be resolved when loading from memory (embed it as a data: URI or in a GLB)"),
             ));
         };
-        let rel = percent_decode(uri).ok_or_else(|| self.err(location, format!("URI '{uri}' has invalid percent-escapes")))?;
+        let rel = percent_decode(uri).ok_or_else(|| {
+            self.err(location, format!("URI '{uri}' has invalid percent-escapes"))
+        })?;
         let path = base.join(rel);
-        std::fs::read(&path).map_err(|e| self.err(location, format!("cannot read '{}' (URI '{uri}'): {e}", path.display())))
+        std::fs::read(&path).map_err(|e| {
+            self.err(
+                location,
+                format!("cannot read '{}' (URI '{uri}'): {e}", path.display()),
+            )
+        })
     }
 
     fn load_buffers(&mut self, mut bin: Option<&[u8]>) -> Result<()> {
@@ -525,12 +608,23 @@ impl Importer<'_> {
                 // Only the first buffer may live in the GLB's BIN chunk.
                 None => match (i, bin.take()) {
                     (0, Some(d)) => d.to_vec(),
-                    _ => return Err(self.err(location, "buffer has no URI and there is no GLB binary chunk for it")),
+                    _ => {
+                        return Err(self.err(
+                            location,
+                            "buffer has no URI and there is no GLB binary chunk for it",
+                        ))
+                    }
                 },
             };
             let want = b.byte_length.0;
             if (data.len() as u64) < want {
-                return Err(self.err(location, format!("byteLength is {want} but only {} bytes are there", data.len())));
+                return Err(self.err(
+                    location,
+                    format!(
+                        "byteLength is {want} but only {} bytes are there",
+                        data.len()
+                    ),
+                ));
             }
             data.truncate(want as usize);
             buffers.push(data);
@@ -541,14 +635,24 @@ impl Importer<'_> {
 
     /// The bytes of buffer view `v`, bounds-checked.
     fn view_bytes(&self, v: usize, location: &str) -> Result<(&[u8], Option<usize>)> {
-        let view = self
-            .root
-            .buffer_views
-            .get(v)
-            .ok_or_else(|| self.err(location, format!("buffer view {v} does not exist ({} views)", self.root.buffer_views.len())))?;
+        let view = self.root.buffer_views.get(v).ok_or_else(|| {
+            self.err(
+                location,
+                format!(
+                    "buffer view {v} does not exist ({} views)",
+                    self.root.buffer_views.len()
+                ),
+            )
+        })?;
         let b = view.buffer.value();
         let buf = self.buffers.get(b).ok_or_else(|| {
-            self.err(location, format!("buffer view {v} names buffer {b}, which does not exist ({} buffers)", self.buffers.len()))
+            self.err(
+                location,
+                format!(
+                    "buffer view {v} names buffer {b}, which does not exist ({} buffers)",
+                    self.buffers.len()
+                ),
+            )
         })?;
         let start = view.byte_offset.map_or(0, |o| o.0);
         let len = view.byte_length.0;
@@ -561,11 +665,15 @@ impl Importer<'_> {
 
     /// Checks accessor `a` against its buffer view and returns its layout.
     fn layout(&self, a: usize, allowed: &[AccessorType], location: &str) -> Result<Layout<'_>> {
-        let acc = self
-            .root
-            .accessors
-            .get(a)
-            .ok_or_else(|| self.err(location, format!("accessor {a} does not exist ({} accessors)", self.root.accessors.len())))?;
+        let acc = self.root.accessors.get(a).ok_or_else(|| {
+            self.err(
+                location,
+                format!(
+                    "accessor {a} does not exist ({} accessors)",
+                    self.root.accessors.len()
+                ),
+            )
+        })?;
         let at = |m: String| self.err(location, format!("accessor {a}: {m}"));
         let Checked::Valid(GenericComponentType(ct)) = acc.component_type else {
             return Err(at("unknown component type".into()));
@@ -577,7 +685,9 @@ impl Importer<'_> {
             return Err(at(format!("type {ty:?} where {allowed:?} is expected")));
         }
         let dims = ty.multiplicity();
-        let count = usize::try_from(acc.count.0).ok().filter(|&c| c >= 1 && c <= MAX_VERTICES.max(3 * MAX_TRIANGLES));
+        let count = usize::try_from(acc.count.0)
+            .ok()
+            .filter(|&c| c >= 1 && c <= MAX_VERTICES.max(3 * MAX_TRIANGLES));
         let Some(count) = count else {
             return Err(at(format!("count {} is 0 or too large", acc.count.0)));
         };
@@ -589,7 +699,9 @@ impl Importer<'_> {
                 let (data, stride) = self.view_bytes(v.value(), location)?;
                 let stride = stride.unwrap_or(esize);
                 if stride < esize {
-                    return Err(at(format!("byte stride {stride} is smaller than the element size {esize}")));
+                    return Err(at(format!(
+                        "byte stride {stride} is smaller than the element size {esize}"
+                    )));
                 }
                 let need = (stride as u64)
                     .checked_mul(count as u64 - 1)
@@ -605,11 +717,24 @@ impl Importer<'_> {
                 (data, stride)
             }
         };
-        Ok(Layout { data, offset: offset as usize, stride, count, dims, ct, normalized: acc.normalized })
+        Ok(Layout {
+            data,
+            offset: offset as usize,
+            stride,
+            count,
+            dims,
+            ct,
+            normalized: acc.normalized,
+        })
     }
 
     /// Decodes accessor `a` to `f32`, `dims` components per element.
-    fn read_floats(&self, a: usize, allowed: &[AccessorType], location: &str) -> Result<(usize, Vec<f32>)> {
+    fn read_floats(
+        &self,
+        a: usize,
+        allowed: &[AccessorType],
+        location: &str,
+    ) -> Result<(usize, Vec<f32>)> {
         let l = self.layout(a, allowed, location)?;
         let csize = l.ct.size();
         let bad = || self.err(location, format!("accessor {a}: element out of bounds"));
@@ -631,16 +756,33 @@ impl Importer<'_> {
     }
 
     /// Overwrites the elements a sparse accessor replaces.
-    fn apply_sparse(&self, a: usize, l: &Layout<'_>, out: &mut [f32], location: &str) -> Result<()> {
-        let Some(sparse) = self.root.accessors.get(a).and_then(|acc| acc.sparse.as_ref()) else {
+    fn apply_sparse(
+        &self,
+        a: usize,
+        l: &Layout<'_>,
+        out: &mut [f32],
+        location: &str,
+    ) -> Result<()> {
+        let Some(sparse) = self
+            .root
+            .accessors
+            .get(a)
+            .and_then(|acc| acc.sparse.as_ref())
+        else {
             return Ok(());
         };
         let at = |m: String| self.err(location, format!("accessor {a} (sparse): {m}"));
-        let n = usize::try_from(sparse.count.0).ok().filter(|&n| n >= 1 && n <= l.count);
+        let n = usize::try_from(sparse.count.0)
+            .ok()
+            .filter(|&n| n >= 1 && n <= l.count);
         let Some(n) = n else {
-            return Err(at(format!("count {} is 0 or more than the accessor's {}", sparse.count.0, l.count)));
+            return Err(at(format!(
+                "count {} is 0 or more than the accessor's {}",
+                sparse.count.0, l.count
+            )));
         };
-        let Checked::Valid(json::accessor::IndexComponentType(ict)) = sparse.indices.component_type else {
+        let Checked::Valid(json::accessor::IndexComponentType(ict)) = sparse.indices.component_type
+        else {
             return Err(at("unknown index component type".into()));
         };
         let (idata, _) = self.view_bytes(sparse.indices.buffer_view.value(), location)?;
@@ -648,20 +790,29 @@ impl Importer<'_> {
         let (isize, esize, csize) = (ict.size(), l.ct.size() * l.dims, l.ct.size());
         let ioff = usize::try_from(sparse.indices.byte_offset.0).unwrap_or(usize::MAX);
         let voff = usize::try_from(sparse.values.byte_offset.0).unwrap_or(usize::MAX);
-        let fits = |off: usize, size: usize, len: usize| size.checked_mul(n).and_then(|b| b.checked_add(off)).is_some_and(|e| e <= len);
+        let fits = |off: usize, size: usize, len: usize| {
+            size.checked_mul(n)
+                .and_then(|b| b.checked_add(off))
+                .is_some_and(|e| e <= len)
+        };
         if !fits(ioff, isize, idata.len()) || !fits(voff, esize, vdata.len()) {
-            return Err(at("indices or values are out of bounds of their buffer views".into()));
+            return Err(at(
+                "indices or values are out of bounds of their buffer views".into(),
+            ));
         }
         let bad = || at("element out of bounds".into());
         for k in 0..n {
             let s = ioff + k * isize;
-            let i = read_index(idata.get(s..s + isize).ok_or_else(bad)?, ict).ok_or_else(bad)? as usize;
+            let i =
+                read_index(idata.get(s..s + isize).ok_or_else(bad)?, ict).ok_or_else(bad)? as usize;
             if i >= l.count {
                 return Err(at(format!("index {i} out of range ({} elements)", l.count)));
             }
             for c in 0..l.dims {
                 let s = voff + k * esize + c * csize;
-                let v = read_component(vdata.get(s..s + csize).ok_or_else(bad)?, l.ct, l.normalized).ok_or_else(bad)?;
+                let v =
+                    read_component(vdata.get(s..s + csize).ok_or_else(bad)?, l.ct, l.normalized)
+                        .ok_or_else(bad)?;
                 *out.get_mut(i * l.dims + c).ok_or_else(bad)? = v;
             }
         }
@@ -671,10 +822,25 @@ impl Importer<'_> {
     /// Decodes an index accessor (unsigned integer scalars) exactly.
     fn read_indices(&self, a: usize, location: &str) -> Result<Vec<u32>> {
         let l = self.layout(a, &[AccessorType::Scalar], location)?;
-        if !matches!(l.ct, ComponentType::U8 | ComponentType::U16 | ComponentType::U32) {
-            return Err(self.err(location, format!("index accessor {a} has component type {:?} (unsigned integers only)", l.ct)));
+        if !matches!(
+            l.ct,
+            ComponentType::U8 | ComponentType::U16 | ComponentType::U32
+        ) {
+            return Err(self.err(
+                location,
+                format!(
+                    "index accessor {a} has component type {:?} (unsigned integers only)",
+                    l.ct
+                ),
+            ));
         }
-        if l.data.is_empty() || self.root.accessors.get(a).is_some_and(|acc| acc.sparse.is_some()) {
+        if l.data.is_empty()
+            || self
+                .root
+                .accessors
+                .get(a)
+                .is_some_and(|acc| acc.sparse.is_some())
+        {
             // Rare enough not to need exact u32s: decode through f32 and
             // reject what f32 cannot hold exactly.
             let (_, f) = self.read_floats(a, &[AccessorType::Scalar], location)?;
@@ -684,7 +850,10 @@ impl Importer<'_> {
                     if v < 16_777_216.0 {
                         Ok(v as u32)
                     } else {
-                        Err(self.err(location, format!("sparse index accessor {a}: index {v} is too large")))
+                        Err(self.err(
+                            location,
+                            format!("sparse index accessor {a}: index {v} is too large"),
+                        ))
                     }
                 })
                 .collect();
@@ -702,9 +871,12 @@ impl Importer<'_> {
     /// The nodes to walk: the default scene's, the first scene's, or all roots.
     fn root_nodes(&self) -> Result<Vec<usize>> {
         let scene = match self.root.scene {
-            Some(s) => Some(
-                self.root.scenes.get(s.value()).ok_or_else(|| self.err("scene", format!("default scene {} does not exist", s.value())))?,
-            ),
+            Some(s) => Some(self.root.scenes.get(s.value()).ok_or_else(|| {
+                self.err(
+                    "scene",
+                    format!("default scene {} does not exist", s.value()),
+                )
+            })?),
             None => self.root.scenes.first(),
         };
         if let Some(scene) = scene {
@@ -718,23 +890,39 @@ impl Importer<'_> {
                 }
             }
         }
-        Ok(is_child.iter().enumerate().filter(|(_, &c)| !c).map(|(i, _)| i).collect())
+        Ok(is_child
+            .iter()
+            .enumerate()
+            .filter(|(_, &c)| !c)
+            .map(|(i, _)| i)
+            .collect())
     }
 
     /// Walks the node hierarchy depth first, importing meshes and the camera.
     fn walk(&mut self) -> Result<()> {
         let mut visited = vec![false; self.root.nodes.len()];
-        let mut stack: Vec<(usize, Mat4)> = self.root_nodes()?.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+        let mut stack: Vec<(usize, Mat4)> = self
+            .root_nodes()?
+            .into_iter()
+            .rev()
+            .map(|n| (n, Mat4::IDENTITY))
+            .collect();
         while let Some((n, parent)) = stack.pop() {
-            let node = self
-                .root
-                .nodes
-                .get(n)
-                .ok_or_else(|| self.err(format!("node {n}"), format!("node does not exist ({} nodes)", self.root.nodes.len())))?;
+            let node = self.root.nodes.get(n).ok_or_else(|| {
+                self.err(
+                    format!("node {n}"),
+                    format!("node does not exist ({} nodes)", self.root.nodes.len()),
+                )
+            })?;
             let node_label = label("node", n, node.name.as_deref());
             match visited.get_mut(n) {
                 Some(v) if !*v => *v = true,
-                _ => return Err(self.err(node_label, "node is reached twice (the node hierarchy must be a tree)")),
+                _ => {
+                    return Err(self.err(
+                        node_label,
+                        "node is reached twice (the node hierarchy must be a tree)",
+                    ))
+                }
             }
             let local = self.local_transform(node, &node_label)?;
             let world = parent * local;
@@ -747,14 +935,23 @@ impl Importer<'_> {
             }
             if let Some(m) = mesh {
                 let m = m.value();
-                let mesh = self
-                    .root
-                    .meshes
-                    .get(m)
-                    .ok_or_else(|| self.err(&node_label, format!("mesh {m} does not exist ({} meshes)", self.root.meshes.len())))?;
+                let mesh = self.root.meshes.get(m).ok_or_else(|| {
+                    self.err(
+                        &node_label,
+                        format!(
+                            "mesh {m} does not exist ({} meshes)",
+                            self.root.meshes.len()
+                        ),
+                    )
+                })?;
                 let mesh_label = label("mesh", m, mesh.name.as_deref());
                 for p in 0..mesh.primitives.len() {
-                    self.primitive(m, p, world, format!("{node_label} / {mesh_label} primitive {p}"))?;
+                    self.primitive(
+                        m,
+                        p,
+                        world,
+                        format!("{node_label} / {mesh_label} primitive {p}"),
+                    )?;
                 }
             }
         }
@@ -769,47 +966,70 @@ impl Importer<'_> {
         let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
         let r = match &node.rotation {
             None => Quat::IDENTITY,
-            Some(q) => Quat::from_vec4(
-                Vec4::from_array(q.0)
-                    .try_normalize()
-                    .ok_or_else(|| self.err(node_label, format!("rotation {:?} is not a unit quaternion", q.0)))?,
-            ),
+            Some(q) => Quat::from_vec4(Vec4::from_array(q.0).try_normalize().ok_or_else(|| {
+                self.err(
+                    node_label,
+                    format!("rotation {:?} is not a unit quaternion", q.0),
+                )
+            })?),
         };
         Ok(Mat4::from_scale_rotation_translation(s, r, t))
     }
 
     /// Takes the first perspective camera; notes the others.
     fn camera(&mut self, c: usize, world: Mat4, node_label: &str) -> Result<()> {
-        let cam = self
-            .root
-            .cameras
-            .get(c)
-            .ok_or_else(|| self.err(node_label, format!("camera {c} does not exist ({} cameras)", self.root.cameras.len())))?;
+        let cam = self.root.cameras.get(c).ok_or_else(|| {
+            self.err(
+                node_label,
+                format!(
+                    "camera {c} does not exist ({} cameras)",
+                    self.root.cameras.len()
+                ),
+            )
+        })?;
         let cam_label = format!("{node_label} / {}", label("camera", c, cam.name.as_deref()));
         let p = match (&cam.type_, &cam.perspective) {
             (Checked::Valid(json::camera::Type::Perspective), Some(p)) => p.clone(),
             (Checked::Valid(json::camera::Type::Perspective), None) => {
-                return Err(self.err(cam_label, "perspective camera without its perspective properties"))
+                return Err(self.err(
+                    cam_label,
+                    "perspective camera without its perspective properties",
+                ))
             }
             (Checked::Valid(json::camera::Type::Orthographic), _) => {
-                self.report.notes.push(format!("{cam_label}: orthographic camera ignored"));
+                self.report
+                    .notes
+                    .push(format!("{cam_label}: orthographic camera ignored"));
                 return Ok(());
             }
             (Checked::Invalid, _) => return Err(self.err(cam_label, "unknown camera type")),
         };
         if self.camera_seen {
-            self.report.notes.push(format!("{cam_label}: ignored (only the first camera is used)"));
+            self.report.notes.push(format!(
+                "{cam_label}: ignored (only the first camera is used)"
+            ));
             return Ok(());
         }
         self.camera_seen = true;
         let eye = world.transform_point3(Vec3::ZERO);
-        let (Some(fwd), Some(up)) = (world.transform_vector3(-Vec3::Z).try_normalize(), world.transform_vector3(Vec3::Y).try_normalize())
-        else {
-            self.report.notes.push(format!("{cam_label}: ignored (its node transform is degenerate)"));
+        let (Some(fwd), Some(up)) = (
+            world.transform_vector3(-Vec3::Z).try_normalize(),
+            world.transform_vector3(Vec3::Y).try_normalize(),
+        ) else {
+            self.report.notes.push(format!(
+                "{cam_label}: ignored (its node transform is degenerate)"
+            ));
             return Ok(());
         };
         // zfar = NaN marks an infinite projection, resolved from the bounds at the end.
-        self.scene.camera = Some(Camera { eye, target: eye + fwd, up, yfov: p.yfov, znear: p.znear, zfar: p.zfar.unwrap_or(f32::NAN) });
+        self.scene.camera = Some(Camera {
+            eye,
+            target: eye + fwd,
+            up,
+            yfov: p.yfov,
+            znear: p.znear,
+            zfar: p.zfar.unwrap_or(f32::NAN),
+        });
         Ok(())
     }
 
@@ -836,13 +1056,22 @@ impl Importer<'_> {
 
     /// Imports primitive `p` of mesh `m` under the world transform `world`.
     fn primitive(&mut self, m: usize, p: usize, world: Mat4, name: String) -> Result<()> {
-        let Some(prim) = self.root.meshes.get(m).and_then(|mesh| mesh.primitives.get(p)) else {
+        let Some(prim) = self
+            .root
+            .meshes
+            .get(m)
+            .and_then(|mesh| mesh.primitives.get(p))
+        else {
             return Err(self.err(name, "primitive does not exist"));
         };
         let mode = match prim.mode {
-            Checked::Valid(mode @ (Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)) => mode,
+            Checked::Valid(mode @ (Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)) => {
+                mode
+            }
             Checked::Valid(other) => {
-                self.report.skipped_primitives.push(format!("{name}: mode {other:?} (only triangles are imported)"));
+                self.report.skipped_primitives.push(format!(
+                    "{name}: mode {other:?} (only triangles are imported)"
+                ));
                 return Ok(());
             }
             Checked::Invalid => return Err(self.err(name, "unknown primitive mode")),
@@ -851,38 +1080,65 @@ impl Importer<'_> {
         let Some(pos_acc) = attr(Semantic::Positions) else {
             return Err(self.err(name, "primitive has no POSITION attribute"));
         };
-        let (normal_acc, tangent_acc, uv_acc, color_acc) =
-            (attr(Semantic::Normals), attr(Semantic::Tangents), attr(Semantic::TexCoords(0)), attr(Semantic::Colors(0)));
-        let (indices_acc, material) = (prim.indices.map(|i| i.value()), prim.material.map(|i| i.value()));
+        let (normal_acc, tangent_acc, uv_acc, color_acc) = (
+            attr(Semantic::Normals),
+            attr(Semantic::Tangents),
+            attr(Semantic::TexCoords(0)),
+            attr(Semantic::Colors(0)),
+        );
+        let (indices_acc, material) = (
+            prim.indices.map(|i| i.value()),
+            prim.material.map(|i| i.value()),
+        );
 
         // The limit is checked on the declared count, before anything is allocated.
         let declared = self.root.accessors.get(pos_acc).map_or(0, |a| a.count.0);
         if (self.vertices as u64).saturating_add(declared) > MAX_VERTICES as u64 {
-            return Err(self.err(name, format!("the scene would have more than {MAX_VERTICES} vertices")));
+            return Err(self.err(
+                name,
+                format!("the scene would have more than {MAX_VERTICES} vertices"),
+            ));
         }
-        let (_, pos) = self.read_floats(pos_acc, &[AccessorType::Vec3], &format!("{name}: POSITION"))?;
+        let (_, pos) =
+            self.read_floats(pos_acc, &[AccessorType::Vec3], &format!("{name}: POSITION"))?;
         let n = pos.len() / 3;
         let same_count = |what: &str, len: usize| -> Result<()> {
             if len == n {
                 Ok(())
             } else {
-                Err(self.err(&name, format!("{what} has {len} elements for {n} positions")))
+                Err(self.err(
+                    &name,
+                    format!("{what} has {len} elements for {n} positions"),
+                ))
             }
         };
         let normals = match normal_acc {
-            Some(a) => Some(self.read_floats(a, &[AccessorType::Vec3], &format!("{name}: NORMAL"))?.1),
+            Some(a) => Some(
+                self.read_floats(a, &[AccessorType::Vec3], &format!("{name}: NORMAL"))?
+                    .1,
+            ),
             None => None,
         };
         let tangents = match tangent_acc {
-            Some(a) => Some(self.read_floats(a, &[AccessorType::Vec4], &format!("{name}: TANGENT"))?.1),
+            Some(a) => Some(
+                self.read_floats(a, &[AccessorType::Vec4], &format!("{name}: TANGENT"))?
+                    .1,
+            ),
             None => None,
         };
         let uvs = match uv_acc {
-            Some(a) => Some(self.read_floats(a, &[AccessorType::Vec2], &format!("{name}: TEXCOORD_0"))?.1),
+            Some(a) => Some(
+                self.read_floats(a, &[AccessorType::Vec2], &format!("{name}: TEXCOORD_0"))?
+                    .1,
+            ),
             None => None,
         };
         let colors = match color_acc {
-            Some(a) => Some(self.read_floats(a, &[AccessorType::Vec3, AccessorType::Vec4], &format!("{name}: COLOR_0"))?),
+            Some(a) => Some(self.read_floats(
+                a,
+                &[AccessorType::Vec3, AccessorType::Vec4],
+                &format!("{name}: COLOR_0"),
+            )?),
             None => None,
         };
         if let Some(v) = &normals {
@@ -903,15 +1159,24 @@ impl Importer<'_> {
             None => (0..n as u32).collect(),
         };
         if mode == Mode::Triangles && raw.len() % 3 != 0 {
-            self.report.notes.push(format!("{name}: {} trailing indices (not a whole triangle) dropped", raw.len() % 3));
+            self.report.notes.push(format!(
+                "{name}: {} trailing indices (not a whole triangle) dropped",
+                raw.len() % 3
+            ));
         }
         let mut tris = assemble(mode, &raw);
         if self.triangles + tris.len() > MAX_TRIANGLES {
-            return Err(self.err(name, format!("the scene would have more than {MAX_TRIANGLES} triangles")));
+            return Err(self.err(
+                name,
+                format!("the scene would have more than {MAX_TRIANGLES} triangles"),
+            ));
         }
         for (t, tri) in tris.iter().enumerate() {
             if let Some(&bad) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(self.err(&name, format!("triangle {t}: index {bad} out of range ({n} vertices)")));
+                return Err(self.err(
+                    &name,
+                    format!("triangle {t}: index {bad} out of range ({n} vertices)"),
+                ));
             }
         }
 
@@ -920,8 +1185,15 @@ impl Importer<'_> {
         let det = lin.determinant();
         let sign = if det < 0.0 { -1.0 } else { 1.0 };
         // Cofactor matrix: det * inverse-transpose, defined even when det = 0.
-        let cof = Mat3::from_cols(lin.y_axis.cross(lin.z_axis), lin.z_axis.cross(lin.x_axis), lin.x_axis.cross(lin.y_axis)) * sign;
-        let positions: Vec<Vec3> = pos.chunks_exact(3).map(|c| world.transform_point3(Vec3::new(c[0], c[1], c[2]))).collect();
+        let cof = Mat3::from_cols(
+            lin.y_axis.cross(lin.z_axis),
+            lin.z_axis.cross(lin.x_axis),
+            lin.x_axis.cross(lin.y_axis),
+        ) * sign;
+        let positions: Vec<Vec3> = pos
+            .chunks_exact(3)
+            .map(|c| world.transform_point3(Vec3::new(c[0], c[1], c[2])))
+            .collect();
         if det < 0.0 {
             for t in &mut tris {
                 t.swap(1, 2);
@@ -930,22 +1202,43 @@ impl Importer<'_> {
         // Degenerate triangles: an error (module docs, rule 9). The test is
         // the one `Scene::validate` applies, in f64.
         for (t, tri) in tris.iter().enumerate() {
-            let [a, b, c] = tri.map(|i| positions.get(i as usize).copied().unwrap_or(Vec3::ZERO).as_dvec3());
+            let [a, b, c] = tri.map(|i| {
+                positions
+                    .get(i as usize)
+                    .copied()
+                    .unwrap_or(Vec3::ZERO)
+                    .as_dvec3()
+            });
             let repeated = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2];
             if repeated || (b - a).cross(c - a) == DVec3::ZERO {
-                let why = if repeated { "repeated vertex index" } else { "zero area in world space" };
-                return Err(self.err(&name, format!("triangle {t} (vertices {} {} {}): {why}", tri[0], tri[1], tri[2])));
+                let why = if repeated {
+                    "repeated vertex index"
+                } else {
+                    "zero area in world space"
+                };
+                return Err(self.err(
+                    &name,
+                    format!(
+                        "triangle {t} (vertices {} {} {}): {why}",
+                        tri[0], tri[1], tri[2]
+                    ),
+                ));
             }
         }
         if tris.is_empty() {
-            self.report.skipped_primitives.push(format!("{name}: no triangles"));
+            self.report
+                .skipped_primitives
+                .push(format!("{name}: no triangles"));
             return Ok(());
         }
 
         let normals = match normals {
             None => vertex_normals(&positions, &tris),
             Some(v) => {
-                let mut out: Vec<Option<Vec3>> = v.chunks_exact(3).map(|c| (cof * Vec3::new(c[0], c[1], c[2])).try_normalize()).collect();
+                let mut out: Vec<Option<Vec3>> = v
+                    .chunks_exact(3)
+                    .map(|c| (cof * Vec3::new(c[0], c[1], c[2])).try_normalize())
+                    .collect();
                 if out.iter().any(Option::is_none) {
                     let computed = vertex_normals(&positions, &tris);
                     for (o, c) in out.iter_mut().zip(computed) {
@@ -964,8 +1257,11 @@ impl Importer<'_> {
                 .collect()
         });
         let uvs = uvs.map(|v| v.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect());
-        let colors =
-            colors.map(|(d, v)| v.chunks_exact(d).map(|c| Vec4::new(c[0], c[1], c[2], c.get(3).copied().unwrap_or(1.0))).collect());
+        let colors = colors.map(|(d, v)| {
+            v.chunks_exact(d)
+                .map(|c| Vec4::new(c[0], c[1], c[2], c.get(3).copied().unwrap_or(1.0)))
+                .collect()
+        });
 
         let material = match material {
             Some(mi) => self.material(mi, &name)?,
@@ -973,13 +1269,25 @@ impl Importer<'_> {
         };
         self.vertices += n;
         self.triangles += tris.len();
-        self.scene.meshes.push(Mesh { name, positions, normals, tangents, uvs, colors, indices: tris, material });
+        self.scene.meshes.push(Mesh {
+            name,
+            positions,
+            normals,
+            tangents,
+            uvs,
+            colors,
+            indices: tris,
+            material,
+        });
         Ok(())
     }
 
     fn default_material(&mut self) -> usize {
         *self.default_material.get_or_insert_with(|| {
-            self.scene.materials.push(Material { name: "default (no material in the file)".into(), ..Material::default() });
+            self.scene.materials.push(Material {
+                name: "default (no material in the file)".into(),
+                ..Material::default()
+            });
             self.scene.materials.len() - 1
         })
     }
@@ -993,22 +1301,41 @@ impl Importer<'_> {
             return Ok(*done);
         }
         let Some(mat) = self.root.materials.get(mi) else {
-            return Err(self.err(prim_name, format!("material {mi} does not exist ({} materials)", self.root.materials.len())));
+            return Err(self.err(
+                prim_name,
+                format!(
+                    "material {mi} does not exist ({} materials)",
+                    self.root.materials.len()
+                ),
+            ));
         };
         let mat_label = label("material", mi, mat.name.as_deref());
         let pbr = &mat.pbr_metallic_roughness;
         let mut base_color = Vec4::from_array(pbr.base_color_factor.0);
         let alpha_mode = match mat.alpha_mode {
             Checked::Valid(json::material::AlphaMode::Opaque) => AlphaMode::Opaque,
-            Checked::Valid(json::material::AlphaMode::Mask) => AlphaMode::Mask { cutoff: mat.alpha_cutoff.map_or(0.5, |c| c.0) },
+            Checked::Valid(json::material::AlphaMode::Mask) => AlphaMode::Mask {
+                cutoff: mat.alpha_cutoff.map_or(0.5, |c| c.0),
+            },
             Checked::Valid(json::material::AlphaMode::Blend) => AlphaMode::Blend,
             Checked::Invalid => return Err(self.err(mat_label, "unknown alphaMode")),
         };
-        let info = pbr.base_color_texture.as_ref().map(|i| (i.index.value(), i.tex_coord));
+        let info = pbr
+            .base_color_texture
+            .as_ref()
+            .map(|i| (i.index.value(), i.tex_coord));
         let ext = mat.extensions.as_ref();
         let unlit = ext.is_some_and(|e| e.unlit.is_some());
-        let volume = ext.and_then(|e| e.volume.as_ref()).map(|v| (v.attenuation_color.0, v.attenuation_distance.0, v.thickness_factor.0));
-        let transmission = ext.and_then(|e| e.transmission.as_ref()).map(|t| t.transmission_factor.0);
+        let volume = ext.and_then(|e| e.volume.as_ref()).map(|v| {
+            (
+                v.attenuation_color.0,
+                v.attenuation_distance.0,
+                v.thickness_factor.0,
+            )
+        });
+        let transmission = ext
+            .and_then(|e| e.transmission.as_ref())
+            .map(|t| t.transmission_factor.0);
         let mut material = Material {
             name: mat.name.clone().unwrap_or_else(|| format!("material {mi}")),
             base_color,
@@ -1024,7 +1351,10 @@ impl Importer<'_> {
         };
         if let Some((color, distance, thickness)) = volume {
             if distance.is_nan() || distance <= 0.0 {
-                return Err(self.err(mat_label, format!("KHR_materials_volume attenuationDistance {distance} is not > 0")));
+                return Err(self.err(
+                    mat_label,
+                    format!("KHR_materials_volume attenuationDistance {distance} is not > 0"),
+                ));
             }
             if color.iter().any(|c| c.is_nan()) {
                 return Err(self.err(mat_label, "KHR_materials_volume attenuationColor is NaN"));
@@ -1056,28 +1386,59 @@ impl Importer<'_> {
     /// Scene texture index of glTF texture `ti`, decoding its image on first use.
     fn texture(&mut self, ti: usize, mat_label: &str) -> Result<usize> {
         let Some(tex) = self.root.textures.get(ti) else {
-            return Err(self.err(mat_label, format!("base colour texture {ti} does not exist ({} textures)", self.root.textures.len())));
+            return Err(self.err(
+                mat_label,
+                format!(
+                    "base colour texture {ti} does not exist ({} textures)",
+                    self.root.textures.len()
+                ),
+            ));
         };
-        let tex_label = format!("{mat_label} / {}", label("texture", ti, tex.name.as_deref()));
-        let (wrap_u, wrap_v) = match tex.sampler.map(|s| s.value()) {
-            None => (Wrap::Repeat, Wrap::Repeat),
-            Some(s) => {
-                let sampler = self.root.samplers.get(s).ok_or_else(|| self.err(&tex_label, format!("sampler {s} does not exist")))?;
-                match (wrap_mode(&sampler.wrap_s), wrap_mode(&sampler.wrap_t)) {
-                    (Some(u), Some(v)) => (u, v),
-                    _ => return Err(self.err(&tex_label, format!("sampler {s} has an unknown wrap mode"))),
+        let tex_label = format!(
+            "{mat_label} / {}",
+            label("texture", ti, tex.name.as_deref())
+        );
+        let (wrap_u, wrap_v) =
+            match tex.sampler.map(|s| s.value()) {
+                None => (Wrap::Repeat, Wrap::Repeat),
+                Some(s) => {
+                    let sampler = self.root.samplers.get(s).ok_or_else(|| {
+                        self.err(&tex_label, format!("sampler {s} does not exist"))
+                    })?;
+                    match (wrap_mode(&sampler.wrap_s), wrap_mode(&sampler.wrap_t)) {
+                        (Some(u), Some(v)) => (u, v),
+                        _ => {
+                            return Err(self
+                                .err(&tex_label, format!("sampler {s} has an unknown wrap mode")))
+                        }
+                    }
                 }
-            }
-        };
+            };
         let src = tex.source.value();
         let Some(image) = self.root.images.get(src) else {
-            return Err(self.err(tex_label, format!("image {src} does not exist ({} images)", self.root.images.len())));
+            return Err(self.err(
+                tex_label,
+                format!(
+                    "image {src} does not exist ({} images)",
+                    self.root.images.len()
+                ),
+            ));
         };
-        let key = image.buffer_view.map_or(ImageKey::Image(src), |v| ImageKey::View(v.value()));
-        if let Some(&(_, done)) = self.textures.iter().find(|(k, _)| *k == (key, wrap_u, wrap_v)) {
+        let key = image
+            .buffer_view
+            .map_or(ImageKey::Image(src), |v| ImageKey::View(v.value()));
+        if let Some(&(_, done)) = self
+            .textures
+            .iter()
+            .find(|(k, _)| *k == (key, wrap_u, wrap_v))
+        {
             return Ok(done);
         }
-        let name = tex.name.clone().or_else(|| image.name.clone()).unwrap_or_else(|| format!("texture {ti}"));
+        let name = tex
+            .name
+            .clone()
+            .or_else(|| image.name.clone())
+            .unwrap_or_else(|| format!("texture {ti}"));
         let decoded = match self.images.get(&key) {
             Some(d) => d.clone(),
             None => {
@@ -1087,7 +1448,14 @@ impl Importer<'_> {
             }
         };
         let (width, height, texels) = (decoded.0, decoded.1, decoded.2.clone());
-        self.scene.textures.push(Texture { name, width, height, texels, wrap_u, wrap_v });
+        self.scene.textures.push(Texture {
+            name,
+            width,
+            height,
+            texels,
+            wrap_u,
+            wrap_v,
+        });
         let index = self.scene.textures.len() - 1;
         self.textures.push(((key, wrap_u, wrap_v), index));
         Ok(index)
@@ -1096,7 +1464,11 @@ impl Importer<'_> {
     /// Decodes image `src` (PNG or JPEG) to linear RGBA texels, top row first.
     fn decode_image(&self, src: usize, tex_label: &str) -> Result<(u32, u32, Vec<Vec4>)> {
         let location = format!("{tex_label} / image {src}");
-        let image = self.root.images.get(src).ok_or_else(|| self.err(&location, "image does not exist"))?;
+        let image = self
+            .root
+            .images
+            .get(src)
+            .ok_or_else(|| self.err(&location, "image does not exist"))?;
         let owned;
         let bytes: &[u8] = match (&image.buffer_view, &image.uri) {
             (Some(v), _) => self.view_bytes(v.value(), &location)?.0,
@@ -1104,11 +1476,18 @@ impl Importer<'_> {
                 owned = self.read_uri(uri, &location)?;
                 &owned
             }
-            (None, None) => return Err(self.err(location, "image has neither a URI nor a buffer view")),
+            (None, None) => {
+                return Err(self.err(location, "image has neither a URI nor a buffer view"))
+            }
         };
         let format = match image::guess_format(bytes) {
             Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
-            Ok(f) => return Err(self.err(location, format!("image format {f:?} is not allowed by glTF (PNG or JPEG only)"))),
+            Ok(f) => {
+                return Err(self.err(
+                    location,
+                    format!("image format {f:?} is not allowed by glTF (PNG or JPEG only)"),
+                ))
+            }
             Err(_) => return Err(self.err(location, "image data is neither PNG nor JPEG")),
         };
         let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
@@ -1116,7 +1495,9 @@ impl Importer<'_> {
         limits.max_image_width = Some(MAX_TEXTURE_SIZE);
         limits.max_image_height = Some(MAX_TEXTURE_SIZE);
         reader.limits(limits);
-        let img = reader.decode().map_err(|e| self.err(&location, format!("image failed to decode: {e}")))?;
+        let img = reader
+            .decode()
+            .map_err(|e| self.err(&location, format!("image failed to decode: {e}")))?;
         let (w, h) = (img.width(), img.height());
         if w == 0 || h == 0 {
             return Err(self.err(location, format!("image has size {w}x{h}")));
@@ -1157,8 +1538,14 @@ mod tests {
 
     #[test]
     fn strips_and_fans_follow_the_specification() {
-        assert_eq!(assemble(Mode::TriangleStrip, &[0, 1, 2, 3]), vec![[0, 1, 2], [2, 1, 3]]);
-        assert_eq!(assemble(Mode::TriangleFan, &[0, 1, 2, 3]), vec![[1, 2, 0], [2, 3, 0]]);
+        assert_eq!(
+            assemble(Mode::TriangleStrip, &[0, 1, 2, 3]),
+            vec![[0, 1, 2], [2, 1, 3]]
+        );
+        assert_eq!(
+            assemble(Mode::TriangleFan, &[0, 1, 2, 3]),
+            vec![[1, 2, 0], [2, 3, 0]]
+        );
         assert_eq!(assemble(Mode::Triangles, &[0, 1, 2, 3]), vec![[0, 1, 2]]);
         assert!(assemble(Mode::TriangleFan, &[]).is_empty());
     }

@@ -1,6 +1,8 @@
 //! The `oit` command line: argument parsing, progress and files only; every
 //! algorithm lives in the library.
 
+mod compare;
+
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use oit::scene::{presets, ShadingMode};
@@ -24,6 +26,9 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes and their parameters.
     Scenes,
+    /// Render a scene with several strategies and measure each against the
+    /// CPU A-buffer: images, error maps, report.json and a table.
+    Compare(compare::Args),
     /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
     Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
@@ -273,6 +278,7 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Render(a) => render(a),
         Command::Analyze(a) => analyze(a),
+        Command::Compare(a) => compare::run(a),
         Command::Stability(a) => stability(a),
         Command::Scenes => {
             for p in presets::PRESETS {
