@@ -235,3 +235,23 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
         h.trim().parse().map_err(|_| bad())?,
     ))
 }
+
+/// Parses a byte count: a plain number or one with a `K`, `M` or `G` suffix
+/// (powers of 1024), e.g. `512M`.
+pub fn parse_bytes(s: &str) -> Result<u64> {
+    let bad = || {
+        Error::option(
+            "max-memory",
+            format!("'{s}' is not a byte count (e.g. 4G, 512M, 1000000)"),
+        )
+    };
+    let t = s.trim();
+    let (num, mult) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
+        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M') => (&t[..t.len() - 1], 1 << 20),
+        Some('G') => (&t[..t.len() - 1], 1 << 30),
+        _ => (t, 1),
+    };
+    let n: u64 = num.trim().parse().map_err(|_| bad())?;
+    n.checked_mul(mult).ok_or_else(bad)
+}

@@ -14,6 +14,7 @@ use super::shade::{depth_at, shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve, abuffer::BYTES_PER_FRAGMENT, finish};
+use crate::error::{Error, Result};
 use crate::fragment::sort_key;
 
 /// Resolves one tile.
@@ -23,7 +24,8 @@ pub fn abuffer_tile(
     list: &[u32],
     opaque: &OpaqueTile,
     params: ShadeParams,
-) -> TileOut {
+    budget: u64,
+) -> Result<TileOut> {
     let n = tile.len();
     let mut offsets = vec![0u32; n + 1];
     for &s in list {
@@ -40,6 +42,19 @@ pub fn abuffer_tile(
         offsets[i + 1] += offsets[i];
     }
     let total = offsets[n] as usize;
+    // Checked before allocating: a tile never asks for more than its share
+    // of the budget, and never drops a fragment to fit.
+    let need = total as u64 * BYTES_PER_FRAGMENT + (n as u64 + 1) * 4;
+    if need > budget {
+        return Err(Error::OutOfMemory {
+            what: format!(
+                "the A-buffer tile at ({}, {}) with {total} fragments",
+                tile.x0, tile.y0
+            ),
+            needed: need,
+            budget,
+        });
+    }
     let mut keys = vec![0u64; total];
     let mut cursor = offsets.clone();
     for &s in list {
@@ -66,11 +81,11 @@ pub fn abuffer_tile(
         });
         pixels.push(finish(acc, opaque.base[i]));
     }
-    TileOut {
+    Ok(TileOut {
         pixels,
         fragments: total as u64,
-        bytes: total as u64 * BYTES_PER_FRAGMENT + (n as u64 + 1) * 4,
+        bytes: need,
         layers: offsets.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0),
         left_out: 0,
-    }
+    })
 }

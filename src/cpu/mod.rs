@@ -127,13 +127,17 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     // Storage lives per tile, and a tile's lists are freed when it is done:
     // the CPU never holds the whole frame's fragments at once. `peak_bytes`
     // reports the frame's total (what a whole-frame implementation needs).
+    // Tiles run concurrently: each gets an equal share of the memory budget.
+    let tile_budget = opts.max_memory / rayon::current_num_threads().max(1) as u64;
     let outs: Vec<(TileOut, u64)> = tiles
         .par_iter()
-        .map(|t| {
+        .map(|t| -> Result<(TileOut, u64)> {
             let o = opaque::opaque_tile(&prep, t, &opaque_lists[t.index], params, opts.background);
             let list = &translucent_lists[t.index];
             let out = match opts.strategy {
-                Strategy::ABuffer => abuffer::abuffer_tile(&prep, t, list, &o, params),
+                Strategy::ABuffer => {
+                    abuffer::abuffer_tile(&prep, t, list, &o, params, tile_budget)?
+                }
                 Strategy::Peel { max_layers } => {
                     peel::peel_tile(&prep, t, list, &o, params, max_layers)
                 }
@@ -142,9 +146,9 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
                 }
                 Strategy::ZBuffer | Strategy::Auto => zbuffer_tile(&prep, t, list, &o),
             };
-            (out, o.fragments)
+            Ok((out, o.fragments))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut frame = Frame::filled(w, h, opts.background);
     let mut stats = RenderStats::default();
     for (t, (out, opaque_frags)) in tiles.iter().zip(outs) {

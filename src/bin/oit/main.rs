@@ -88,9 +88,17 @@ struct RenderArgs {
     /// Make every material translucent with this opacity.
     #[arg(long)]
     force_alpha: Option<f32>,
+    /// Budget for per-frame storage (e.g. 512M, 4G): the A-buffer fails
+    /// with a clear error rather than exceed it or drop fragments.
+    #[arg(long, default_value = "4G", value_parser = parse_bytes)]
+    max_memory: u64,
     /// Output file (.png or .exr).
     #[arg(long)]
     out: PathBuf,
+}
+
+fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
+    oit::options::parse_bytes(s).map_err(|e| e.to_string())
 }
 
 fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -124,9 +132,13 @@ fn render(a: RenderArgs) -> Result<()> {
         shading: a.shading,
         width: a.size.0,
         height: a.size.1,
+        max_memory: a.max_memory,
         ..RenderOptions::default()
     };
     let frame = oit::render(&scene, &opts)?;
+    if let Some(c) = &frame.auto {
+        println!("auto chose {}: {}", c.chosen, c.explain);
+    }
     frame
         .save(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
@@ -273,8 +285,19 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
     Ok(())
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
+/// Errors are printed as one line with their causes (no backtrace) and
+/// the process exits with status 1.
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(a) => render(a),
         Command::Analyze(a) => analyze(a),

@@ -1,0 +1,182 @@
+//! The `oit` binary end to end: main jobs succeed and write their files;
+//! bad input exits non-zero with a message naming the problem.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn oit(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_oit"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.success(), text)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("oit-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn render_scenes_analyze_and_compare() {
+    let d = tmp("ok");
+    let png = d.join("s.png");
+    let (ok, out) = oit(&[
+        "render",
+        "--scene",
+        "spheres:count=8,segments=8",
+        "--size",
+        "64x48",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(ok, "{out}");
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 48));
+    let exr = d.join("s.exr");
+    let (ok, out) = oit(&[
+        "render",
+        "--scene",
+        "cyclic",
+        "--strategy",
+        "auto",
+        "--size",
+        "32x32",
+        "--out",
+        exr.to_str().unwrap(),
+    ]);
+    assert!(ok && out.contains("auto chose"), "{out}");
+    assert!(exr.exists());
+    let (ok, out) = oit(&["scenes"]);
+    assert!(
+        ok && out.contains("spheres") && out.contains("deep"),
+        "{out}"
+    );
+    let (ok, out) = oit(&["analyze", "--scene", "cyclic", "--size", "64x64"]);
+    assert!(ok && out.contains("painter-object exact: false"), "{out}");
+    let (ok, out) = oit(&["analyze", "--scene", "stack", "--size", "32x32", "--json"]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["painter_triangle"]["exact"], true);
+    let cmp = d.join("cmp");
+    let (ok, out) = oit(&[
+        "compare",
+        "--scene",
+        "cyclic",
+        "--size",
+        "48x48",
+        "--strategies",
+        "abuffer,painter-object,peel:1",
+        "--out-dir",
+        cmp.to_str().unwrap(),
+    ]);
+    assert!(ok, "{out}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(cmp.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["runs"].as_array().unwrap().len(), 3);
+    assert!(cmp.join("painter-object-exact-error.png").exists());
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_a_message() {
+    let d = tmp("bad");
+    let out = d.join("x.png");
+    let o = out.to_str().unwrap();
+    let truncated = d.join("truncated.glb");
+    let duck = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/Duck.glb")).unwrap();
+    std::fs::write(&truncated, &duck[..duck.len() / 2]).unwrap();
+    let bmp = d.join("x.bmp");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["render", "--scene", "teapot", "--out", o],
+            "unknown scene",
+        ),
+        (
+            vec!["render", "--scene", "stack", "--size", "0x10", "--out", o],
+            "zero dimension",
+        ),
+        (
+            vec![
+                "render",
+                "--scene",
+                "stack",
+                "--size",
+                "100000x100000",
+                "--out",
+                o,
+            ],
+            "100000x100000",
+        ),
+        (
+            vec![
+                "render",
+                "--scene",
+                "stack",
+                "--force-alpha",
+                "1.5",
+                "--out",
+                o,
+            ],
+            "force-alpha",
+        ),
+        (
+            vec![
+                "render",
+                "--scene",
+                "stack",
+                "--strategy",
+                "peel:0",
+                "--out",
+                o,
+            ],
+            "peel",
+        ),
+        (
+            vec!["render", "--scene", "stack", "--out", bmp.to_str().unwrap()],
+            "extension",
+        ),
+        (
+            vec!["render", "--scene", "/nonexistent/file.glb", "--out", o],
+            "nonexistent",
+        ),
+        (
+            vec!["render", "--scene", truncated.to_str().unwrap(), "--out", o],
+            "truncated.glb",
+        ),
+        (
+            vec![
+                "render",
+                "--scene",
+                "deep",
+                "--size",
+                "64x64",
+                "--max-memory",
+                "1M",
+                "--out",
+                o,
+            ],
+            "budget",
+        ),
+        (
+            vec![
+                "render",
+                "--scene",
+                "stack",
+                "--strategy",
+                "zbuffer",
+                "--out",
+                o,
+            ],
+            "translucent fragments",
+        ),
+    ];
+    for (args, needle) in cases {
+        let (ok, text) = oit(&args);
+        assert!(!ok, "{args:?} should fail");
+        assert!(text.contains(needle), "{args:?}: '{needle}' not in: {text}");
+        assert!(!text.contains("panicked"), "{args:?}: {text}");
+    }
+}
