@@ -26,6 +26,7 @@ pub mod errormap;
 pub mod font;
 pub mod metrics;
 pub mod report;
+pub mod throughput;
 
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy};

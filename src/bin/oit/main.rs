@@ -29,11 +29,30 @@ enum Command {
     /// Render a scene with several strategies and measure each against the
     /// CPU A-buffer: images, error maps, report.json and a table.
     Compare(compare::Args),
+    /// Measure A-buffer throughput (fragments per second per core) against
+    /// the memory bandwidth, in one run.
+    Throughput(ThroughputArgs),
     /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
     Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
     /// shading in use, whether painter's order is exact, each strategy's cost.
     Analyze(AnalyzeArgs),
+}
+
+#[derive(clap::Args)]
+struct ThroughputArgs {
+    /// A built-in scene or a .gltf/.glb file.
+    #[arg(long, default_value = "spheres")]
+    scene: String,
+    /// Image size WxH.
+    #[arg(long, default_value = "1024x1024", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Timed repetitions (best is kept).
+    #[arg(long, default_value = "3")]
+    repeat: usize,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(clap::Args)]
@@ -303,6 +322,27 @@ fn run(cli: Cli) -> Result<()> {
         Command::Analyze(a) => analyze(a),
         Command::Compare(a) => compare::run(a),
         Command::Stability(a) => stability(a),
+        Command::Throughput(a) => {
+            let scene = load_scene(&a.scene, None)?;
+            let opts = RenderOptions {
+                width: a.size.0,
+                height: a.size.1,
+                threads: a.threads,
+                ..RenderOptions::default()
+            };
+            let t = oit::compare::throughput::measure(&scene, &opts, a.repeat)?;
+            println!("{}", serde_json::to_string_pretty(&t)?);
+            println!(
+                "A-buffer: {:.2e} fragments/s/core; bandwidth {:.1} GB/s over {} threads bounds it at {:.2e} fragments/s/core ({} bytes moved per fragment): {:.1}% of the bound",
+                t.fragments_per_s_per_core,
+                t.bandwidth_bytes_per_s / 1e9,
+                t.threads,
+                t.bound_fragments_per_s_per_core,
+                oit::compare::throughput::BYTES_MOVED_PER_FRAGMENT,
+                t.fraction_of_bound * 100.0
+            );
+            Ok(())
+        }
         Command::Scenes => {
             for p in presets::PRESETS {
                 let params: Vec<String> =
