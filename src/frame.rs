@@ -81,7 +81,11 @@ impl Frame {
 
     /// Number of values (over all channels) that are NaN, infinite or negative.
     pub fn count_invalid(&self) -> usize {
-        self.pixels.iter().flatten().filter(|v| !v.is_finite() || **v < 0.0).count()
+        self.pixels
+            .iter()
+            .flatten()
+            .filter(|v| !v.is_finite() || **v < 0.0)
+            .count()
     }
 
     /// 8-bit sRGB image: colour un-premultiplied, encoded, alpha kept linear.
@@ -91,7 +95,12 @@ impl Frame {
             let a = p[3].clamp(0.0, 1.0);
             let un = |c: f32| if a > 0.0 { c / a } else { 0.0 };
             let q = |v: f32| (v * 255.0 + 0.5) as u8;
-            dst.0 = [q(linear_to_srgb(un(p[0]))), q(linear_to_srgb(un(p[1]))), q(linear_to_srgb(un(p[2]))), q(a)];
+            dst.0 = [
+                q(linear_to_srgb(un(p[0]))),
+                q(linear_to_srgb(un(p[1]))),
+                q(linear_to_srgb(un(p[2]))),
+                q(a),
+            ];
         }
         img
     }
@@ -99,16 +108,28 @@ impl Frame {
     /// Writes the frame: `.png` as 8-bit sRGB, `.exr` as linear f32 RGBA
     /// (premultiplied, as OpenEXR expects).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        let err = |e: image::ImageError| Error::Image { path: path.to_owned(), message: e.to_string() };
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let err = |e: image::ImageError| Error::Image {
+            path: path.to_owned(),
+            message: e.to_string(),
+        };
         match ext.as_deref() {
             Some("png") => self.to_rgba8().save(path).map_err(err),
             Some("exr") => {
                 let data: Vec<f32> = self.pixels.iter().flatten().copied().collect();
-                let img = image::Rgba32FImage::from_raw(self.width, self.height, data).expect("size matches");
-                image::DynamicImage::ImageRgba32F(img).save(path).map_err(err)
+                let img = image::Rgba32FImage::from_raw(self.width, self.height, data)
+                    .expect("size matches");
+                image::DynamicImage::ImageRgba32F(img)
+                    .save(path)
+                    .map_err(err)
             }
-            _ => Err(Error::Image { path: path.to_owned(), message: "unknown extension: use .png or .exr".into() }),
+            _ => Err(Error::Image {
+                path: path.to_owned(),
+                message: "unknown extension: use .png or .exr".into(),
+            }),
         }
     }
 }

@@ -24,6 +24,8 @@ pub mod cpu;
 pub mod error;
 pub mod fragment;
 pub mod frame;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod options;
 pub mod scene;
 pub mod shading;
@@ -37,11 +39,60 @@ pub use shading::opacity::OpacityModel;
 
 /// Renders `scene` with `opts` on the back end `opts.backend` names.
 ///
-/// The CPU back end builds a thread pool per call; keep a
-/// [`cpu::CpuRenderer`] to reuse one across frames.
+/// `Backend::Gpu` fails with [`Error::GpuUnavailable`] when there is no
+/// adapter (or the crate is built without the `gpu` feature);
+/// `Backend::Auto` renders on the GPU when an adapter exists and on the CPU
+/// otherwise ([`resolve_backend`] says which it will be).
+///
+/// Each call builds its renderer (a thread pool, or a device and compiled
+/// pipelines); keep a [`cpu::CpuRenderer`] or `gpu::GpuRenderer` to reuse
+/// one across frames.
 pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-    match opts.backend {
-        Backend::Cpu => cpu::CpuRenderer::new(opts.threads)?.render(scene, opts),
-        Backend::Gpu | Backend::Auto => Err(Error::Unsupported { backend: "gpu", what: "rendering (the GPU back end is not built yet)".into() }),
+    match resolve_backend(opts.backend) {
+        Backend::Gpu => render_gpu(scene, opts),
+        _ => cpu::CpuRenderer::new(opts.threads)?.render(scene, opts),
+    }
+}
+
+#[cfg(feature = "gpu")]
+fn render_gpu(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
+    gpu::GpuRenderer::new()?.render(scene, opts)
+}
+
+#[cfg(not(feature = "gpu"))]
+fn render_gpu(_scene: &Scene, _opts: &RenderOptions) -> Result<Frame> {
+    Err(Error::GpuUnavailable(
+        "no adapter: built without the `gpu` feature".into(),
+    ))
+}
+
+/// The back end a render with `backend` runs on: `Auto` becomes `Gpu`
+/// when an adapter exists and `Cpu` otherwise; `Cpu` and `Gpu` stay as
+/// they are (a `Gpu` render without an adapter is an error, not a fallback).
+pub fn resolve_backend(backend: Backend) -> Backend {
+    match backend {
+        Backend::Auto => resolve_backend_with(backend, gpu_available()),
+        b => b,
+    }
+}
+
+/// [`resolve_backend`] given whether an adapter exists.
+pub fn resolve_backend_with(backend: Backend, gpu_available: bool) -> Backend {
+    match backend {
+        Backend::Auto if gpu_available => Backend::Gpu,
+        Backend::Auto => Backend::Cpu,
+        b => b,
+    }
+}
+
+/// Whether a GPU adapter exists (always false without the `gpu` feature).
+pub fn gpu_available() -> bool {
+    #[cfg(feature = "gpu")]
+    {
+        gpu::adapter_available()
+    }
+    #[cfg(not(feature = "gpu"))]
+    {
+        false
     }
 }

@@ -34,7 +34,11 @@ impl std::str::FromStr for Backend {
             "cpu" => Ok(Backend::Cpu),
             "gpu" => Ok(Backend::Gpu),
             "auto" => Ok(Backend::Auto),
-            _ => Err(Error::UnknownName { kind: "back end", name: s.into(), known: "cpu, gpu, auto".into() }),
+            _ => Err(Error::UnknownName {
+                kind: "back end",
+                name: s.into(),
+                known: "cpu, gpu, auto".into(),
+            }),
         }
     }
 }
@@ -64,9 +68,15 @@ impl Strategy {
         Strategy::PainterObject,
         Strategy::PainterTriangle,
         Strategy::Peel { max_layers: None },
-        Strategy::Peel { max_layers: Some(1) },
-        Strategy::Peel { max_layers: Some(2) },
-        Strategy::Peel { max_layers: Some(4) },
+        Strategy::Peel {
+            max_layers: Some(1),
+        },
+        Strategy::Peel {
+            max_layers: Some(2),
+        },
+        Strategy::Peel {
+            max_layers: Some(4),
+        },
     ];
 
     /// Name as the CLI writes it (`peel:4`).
@@ -76,7 +86,9 @@ impl Strategy {
             Strategy::PainterObject => "painter-object".into(),
             Strategy::PainterTriangle => "painter-triangle".into(),
             Strategy::Peel { max_layers: None } => "peel".into(),
-            Strategy::Peel { max_layers: Some(k) } => format!("peel:{k}"),
+            Strategy::Peel {
+                max_layers: Some(k),
+            } => format!("peel:{k}"),
         }
     }
 }
@@ -106,7 +118,9 @@ impl std::str::FromStr for Strategy {
                 if k == 0 {
                     return Err(Error::option("strategy", "peel:K needs K >= 1"));
                 }
-                Ok(Strategy::Peel { max_layers: Some(k) })
+                Ok(Strategy::Peel {
+                    max_layers: Some(k),
+                })
             }
         }
     }
@@ -165,7 +179,10 @@ impl RenderOptions {
     /// Checks sizes and colours; the error names the option.
     pub fn validate(&self) -> Result<()> {
         if self.width == 0 || self.height == 0 {
-            return Err(Error::option("size", format!("{}x{} has a zero dimension", self.width, self.height)));
+            return Err(Error::option(
+                "size",
+                format!("{}x{} has a zero dimension", self.width, self.height),
+            ));
         }
         if self.width > MAX_DIMENSION || self.height > MAX_DIMENSION {
             let bytes = self.width as u64 * self.height as u64 * 16;
@@ -179,10 +196,17 @@ impl RenderOptions {
         }
         let frame_bytes = self.width as u64 * self.height as u64 * 16;
         if frame_bytes > self.max_memory {
-            return Err(Error::OutOfMemory { what: "the frame".into(), needed: frame_bytes, budget: self.max_memory });
+            return Err(Error::OutOfMemory {
+                what: "the frame".into(),
+                needed: frame_bytes,
+                budget: self.max_memory,
+            });
         }
         if self.background.iter().any(|c| !c.is_finite() || *c < 0.0) || self.background[3] > 1.0 {
-            return Err(Error::option("background", format!("{:?} is not premultiplied RGBA in [0, 1]", self.background)));
+            return Err(Error::option(
+                "background",
+                format!("{:?} is not premultiplied RGBA in [0, 1]", self.background),
+            ));
         }
         if self.threads == Some(0) {
             return Err(Error::option("threads", "must be at least 1"));
@@ -195,5 +219,8 @@ impl RenderOptions {
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     let bad = || Error::option("size", format!("'{s}' is not WxH (e.g. 512x512)"));
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    Ok((w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?))
+    Ok((
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    ))
 }

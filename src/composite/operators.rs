@@ -16,7 +16,10 @@ pub struct Accum {
 
 impl Accum {
     /// Nothing composited yet.
-    pub const CLEAR: Accum = Accum { color: Vec3::ZERO, transmittance: Vec3::ONE };
+    pub const CLEAR: Accum = Accum {
+        color: Vec3::ZERO,
+        transmittance: Vec3::ONE,
+    };
 
     /// Whether nothing behind can show any more (transmittance exactly 0).
     #[inline]
@@ -29,7 +32,10 @@ impl Accum {
 #[inline]
 pub fn under(acc: Accum, f: &Fragment) -> Accum {
     let (c, a) = (Vec3::from(f.color), Vec3::from(f.opacity));
-    Accum { color: acc.transmittance.mul_add(c, acc.color), transmittance: acc.transmittance * (Vec3::ONE - a) }
+    Accum {
+        color: acc.transmittance.mul_add(c, acc.color),
+        transmittance: acc.transmittance * (Vec3::ONE - a),
+    }
 }
 
 /// Back to front: `dst.color = f.color + (1 - f.opacity) * dst.color`
@@ -38,14 +44,19 @@ pub fn under(acc: Accum, f: &Fragment) -> Accum {
 pub fn over(f: &Fragment, dst: Accum) -> Accum {
     let (c, a) = (Vec3::from(f.color), Vec3::from(f.opacity));
     let t = Vec3::ONE - a;
-    Accum { color: t.mul_add(dst.color, c), transmittance: t * dst.transmittance }
+    Accum {
+        color: t.mul_add(dst.color, c),
+        transmittance: t * dst.transmittance,
+    }
 }
 
 /// The final pixel: `acc` in front of `base` (premultiplied RGBA). With
 /// per-channel transmittance the alpha is `1 - mean(T) * (1 - base.a)`.
 #[inline]
 pub fn finish(acc: Accum, base: [f32; 4]) -> [f32; 4] {
-    let c = acc.transmittance.mul_add(Vec3::new(base[0], base[1], base[2]), acc.color);
+    let c = acc
+        .transmittance
+        .mul_add(Vec3::new(base[0], base[1], base[2]), acc.color);
     let t = (acc.transmittance.x + acc.transmittance.y + acc.transmittance.z) / 3.0;
     [c.x, c.y, c.z, 1.0 - t * (1.0 - base[3])]
 }
@@ -55,11 +66,19 @@ pub fn finish(acc: Accum, base: [f32; 4]) -> [f32; 4] {
 #[inline]
 pub fn finish_over(acc: Accum, base_alpha: f32) -> [f32; 4] {
     let t = (acc.transmittance.x + acc.transmittance.y + acc.transmittance.z) / 3.0;
-    [acc.color.x, acc.color.y, acc.color.z, 1.0 - t * (1.0 - base_alpha)]
+    [
+        acc.color.x,
+        acc.color.y,
+        acc.color.z,
+        1.0 - t * (1.0 - base_alpha),
+    ]
 }
 
 /// The accumulator a painter starts from: the base colour, nothing composited.
 #[inline]
 pub fn painter_start(base: [f32; 4]) -> Accum {
-    Accum { color: Vec3::new(base[0], base[1], base[2]), transmittance: Vec3::ONE }
+    Accum {
+        color: Vec3::new(base[0], base[1], base[2]),
+        transmittance: Vec3::ONE,
+    }
 }

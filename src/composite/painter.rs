@@ -19,7 +19,12 @@ pub fn object_order(scene: &Scene, view: Mat4) -> Vec<u32> {
     for m in &scene.meshes {
         let n = m.indices.len() as u32;
         if scene.materials[m.material].is_translucent() && n > 0 {
-            let (lo, hi) = m.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+            let (lo, hi) = m
+                .positions
+                .iter()
+                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(*p), hi.max(*p))
+                });
             let depth = -view.transform_point3((lo + hi) * 0.5).z;
             objects.push((depth, first, n));
         }
@@ -27,7 +32,10 @@ pub fn object_order(scene: &Scene, view: Mat4) -> Vec<u32> {
     }
     // Stable: equal depths keep submission order.
     objects.sort_by(|a, b| b.0.total_cmp(&a.0));
-    objects.into_iter().flat_map(|(_, first, n)| first..first + n).collect()
+    objects
+        .into_iter()
+        .flat_map(|(_, first, n)| first..first + n)
+        .collect()
 }
 
 /// Primitive ids of translucent triangles in back-to-front centroid order.

@@ -9,25 +9,32 @@
 //! front to back (`composite::abuffer::resolve`), shading each fragment once.
 
 use super::opaque::OpaqueTile;
-use super::shade::{depth_at, shade, ShadeParams};
 use super::setup::Prepared;
+use super::shade::{depth_at, shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve, abuffer::BYTES_PER_FRAGMENT, finish};
 use crate::fragment::sort_key;
 
 /// Resolves one tile.
-pub fn abuffer_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueTile, params: ShadeParams) -> TileOut {
+pub fn abuffer_tile(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+) -> TileOut {
     let n = tile.len();
     let mut offsets = vec![0u32; n + 1];
     for &s in list {
         let sub = &prep.subs[s as usize];
-        sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-            let i = tile.local(x, y);
-            if sort_key(depth_at(sub, e), s) < opaque.keys[i] {
-                offsets[i + 1] += 1;
-            }
-        });
+        sub.tri
+            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                let i = tile.local(x, y);
+                if sort_key(depth_at(sub, e), s) < opaque.keys[i] {
+                    offsets[i + 1] += 1;
+                }
+            });
     }
     for i in 0..n {
         offsets[i + 1] += offsets[i];
@@ -37,20 +44,26 @@ pub fn abuffer_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueT
     let mut cursor = offsets.clone();
     for &s in list {
         let sub = &prep.subs[s as usize];
-        sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-            let i = tile.local(x, y);
-            let k = sort_key(depth_at(sub, e), s);
-            if k < opaque.keys[i] {
-                keys[cursor[i] as usize] = k;
-                cursor[i] += 1;
-            }
-        });
+        sub.tri
+            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                let i = tile.local(x, y);
+                let k = sort_key(depth_at(sub, e), s);
+                if k < opaque.keys[i] {
+                    keys[cursor[i] as usize] = k;
+                    cursor[i] += 1;
+                }
+            });
     }
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
-        let (x, y) = (tile.x0 + i as u32 % tile.width(), tile.y0 + i as u32 / tile.width());
+        let (x, y) = (
+            tile.x0 + i as u32 % tile.width(),
+            tile.y0 + i as u32 / tile.width(),
+        );
         let slice = &mut keys[offsets[i] as usize..offsets[i + 1] as usize];
-        let acc = resolve(slice, |k| shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params));
+        let acc = resolve(slice, |k| {
+            shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params)
+        });
         pixels.push(finish(acc, opaque.base[i]));
     }
     TileOut {

@@ -51,7 +51,9 @@ impl CpuRenderer {
         if let Some(n) = threads {
             b = b.num_threads(n);
         }
-        let pool = b.build().map_err(|e| Error::option("threads", e.to_string()))?;
+        let pool = b
+            .build()
+            .map_err(|e| Error::option("threads", e.to_string()))?;
         Ok(CpuRenderer { pool })
     }
 
@@ -61,18 +63,32 @@ impl CpuRenderer {
         scene.validate()?;
         let start = Instant::now();
         let frame = self.pool.install(|| render_frame(scene, opts))?;
-        Ok(Frame { timing: Timing { wall_ms: start.elapsed().as_secs_f64() * 1e3, gpu_ms: None }, ..frame })
+        Ok(Frame {
+            timing: Timing {
+                wall_ms: start.elapsed().as_secs_f64() * 1e3,
+                gpu_ms: None,
+            },
+            ..frame
+        })
     }
 }
 
 fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     let (w, h) = (opts.width, opts.height);
     let prep = Prepared::new(scene, w, h, opts.shading);
-    let params = ShadeParams { opacity: opts.opacity, grazing: opts.grazing };
+    let params = ShadeParams {
+        opacity: opts.opacity,
+        grazing: opts.grazing,
+    };
     let (tiles_x, tiles) = tiles::grid(w, h);
     let translucent = |s: &u32| prep.is_translucent(&prep.subs[*s as usize]);
     let all = 0..prep.subs.len() as u32;
-    let opaque_lists = tiles::bin(&prep, tiles_x, tiles.len(), all.clone().filter(|s| !translucent(s)));
+    let opaque_lists = tiles::bin(
+        &prep,
+        tiles_x,
+        tiles.len(),
+        all.clone().filter(|s| !translucent(s)),
+    );
     let subs_of = |prims: Vec<u32>| {
         let prep = &prep;
         prims.into_iter().flat_map(move |p| {
@@ -81,8 +97,18 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         })
     };
     let translucent_lists = match opts.strategy {
-        Strategy::PainterObject => tiles::bin(&prep, tiles_x, tiles.len(), subs_of(object_order(scene, prep.view))),
-        Strategy::PainterTriangle => tiles::bin(&prep, tiles_x, tiles.len(), subs_of(triangle_order(scene, prep.view))),
+        Strategy::PainterObject => tiles::bin(
+            &prep,
+            tiles_x,
+            tiles.len(),
+            subs_of(object_order(scene, prep.view)),
+        ),
+        Strategy::PainterTriangle => tiles::bin(
+            &prep,
+            tiles_x,
+            tiles.len(),
+            subs_of(triangle_order(scene, prep.view)),
+        ),
         _ => tiles::bin(&prep, tiles_x, tiles.len(), all.filter(translucent)),
     };
     // Memory budget: the A-buffer's storage is known only after counting, so
@@ -94,8 +120,12 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
             let list = &translucent_lists[t.index];
             let out = match opts.strategy {
                 Strategy::ABuffer => abuffer::abuffer_tile(&prep, t, list, &o, params),
-                Strategy::Peel { max_layers } => peel::peel_tile(&prep, t, list, &o, params, max_layers),
-                Strategy::PainterObject | Strategy::PainterTriangle => painter::painter_tile(&prep, t, list, &o, params),
+                Strategy::Peel { max_layers } => {
+                    peel::peel_tile(&prep, t, list, &o, params, max_layers)
+                }
+                Strategy::PainterObject | Strategy::PainterTriangle => {
+                    painter::painter_tile(&prep, t, list, &o, params)
+                }
             };
             (out, o.fragments)
         })
@@ -114,7 +144,11 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         stats.left_out += out.left_out;
     }
     if stats.peak_bytes > opts.max_memory {
-        return Err(Error::OutOfMemory { what: format!("{} storage", opts.strategy), needed: stats.peak_bytes, budget: opts.max_memory });
+        return Err(Error::OutOfMemory {
+            what: format!("{} storage", opts.strategy),
+            needed: stats.peak_bytes,
+            budget: opts.max_memory,
+        });
     }
     frame.stats = stats;
     Ok(frame)

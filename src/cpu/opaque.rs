@@ -3,8 +3,8 @@
 //! after visibility is known. Its keys hide the translucent fragments behind
 //! it; its colours are the base the translucent result is composited over.
 
-use super::shade::{alpha_at, depth_at, shade, ShadeParams};
 use super::setup::Prepared;
+use super::shade::{alpha_at, depth_at, shade, ShadeParams};
 use super::tiles::Tile;
 use crate::fragment::sort_key;
 use crate::shading::alpha_test;
@@ -20,32 +20,47 @@ pub struct OpaqueTile {
 }
 
 /// Runs the opaque pass over `list` (screen triangles of opaque materials).
-pub fn opaque_tile(prep: &Prepared, tile: &Tile, list: &[u32], params: ShadeParams, background: [f32; 4]) -> OpaqueTile {
+pub fn opaque_tile(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    params: ShadeParams,
+    background: [f32; 4],
+) -> OpaqueTile {
     let n = tile.len();
     let mut keys = vec![u64::MAX; n];
     let mut winner = vec![u32::MAX; n];
     let mut fragments = 0u64;
     for &s in list {
         let sub = &prep.subs[s as usize];
-        let mat = &prep.scene.materials[prep.scene.meshes[prep.triangle(sub).mesh as usize].material];
+        let mat =
+            &prep.scene.materials[prep.scene.meshes[prep.triangle(sub).mesh as usize].material];
         let masked = matches!(mat.alpha_mode, crate::scene::AlphaMode::Mask { .. });
-        sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-            fragments += 1;
-            let k = sort_key(depth_at(sub, e), s);
-            let i = tile.local(x, y);
-            if k < keys[i] && (!masked || alpha_test(mat, alpha_at(prep, sub, x, y))) {
-                keys[i] = k;
-                winner[i] = s;
-            }
-        });
+        sub.tri
+            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                fragments += 1;
+                let k = sort_key(depth_at(sub, e), s);
+                let i = tile.local(x, y);
+                if k < keys[i] && (!masked || alpha_test(mat, alpha_at(prep, sub, x, y))) {
+                    keys[i] = k;
+                    winner[i] = s;
+                }
+            });
     }
     let mut base = vec![background; n];
     for (i, &s) in winner.iter().enumerate() {
         if s != u32::MAX {
-            let (x, y) = (tile.x0 + i as u32 % tile.width(), tile.y0 + i as u32 / tile.width());
+            let (x, y) = (
+                tile.x0 + i as u32 % tile.width(),
+                tile.y0 + i as u32 / tile.width(),
+            );
             let f = shade(prep, &prep.subs[s as usize], x, y, params);
             base[i] = [f.color[0], f.color[1], f.color[2], 1.0];
         }
     }
-    OpaqueTile { keys, base, fragments }
+    OpaqueTile {
+        keys,
+        base,
+        fragments,
+    }
 }

@@ -10,8 +10,8 @@
 //! 16 bytes per pixel.
 
 use super::opaque::OpaqueTile;
-use super::shade::{depth_at, shade, ShadeParams};
 use super::setup::Prepared;
+use super::shade::{depth_at, shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
@@ -19,7 +19,14 @@ use crate::composite::{finish, under, Accum};
 use crate::fragment::sort_key;
 
 /// Peels one tile.
-pub fn peel_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueTile, params: ShadeParams, max_layers: Option<u32>) -> TileOut {
+pub fn peel_tile(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+    max_layers: Option<u32>,
+) -> TileOut {
     let n = tile.len();
     let mut bound = vec![FIRST_BOUND; n];
     let mut nearest = vec![u64::MAX; n];
@@ -35,14 +42,15 @@ pub fn peel_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueTile
         let mut candidates = 0u64;
         for &s in list {
             let sub = &prep.subs[s as usize];
-            sub.tri.raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                let i = tile.local(x, y);
-                let k = sort_key(depth_at(sub, e), s);
-                if is_candidate(k, bound[i], opaque.keys[i]) {
-                    candidates += 1;
-                    nearest[i] = nearest[i].min(k);
-                }
-            });
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let i = tile.local(x, y);
+                    let k = sort_key(depth_at(sub, e), s);
+                    if is_candidate(k, bound[i], opaque.keys[i]) {
+                        candidates += 1;
+                        nearest[i] = nearest[i].min(k);
+                    }
+                });
         }
         let mut peeled = 0u64;
         for i in 0..n {
@@ -55,8 +63,14 @@ pub fn peel_tile(prep: &Prepared, tile: &Tile, list: &[u32], opaque: &OpaqueTile
             if acc[i].is_opaque() {
                 continue;
             }
-            let (x, y) = (tile.x0 + i as u32 % tile.width(), tile.y0 + i as u32 / tile.width());
-            acc[i] = under(acc[i], &shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params));
+            let (x, y) = (
+                tile.x0 + i as u32 % tile.width(),
+                tile.y0 + i as u32 / tile.width(),
+            );
+            acc[i] = under(
+                acc[i],
+                &shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params),
+            );
         }
         if peeled == 0 {
             break;

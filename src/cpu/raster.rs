@@ -68,7 +68,12 @@ impl ScreenTri {
     /// `None` when it has zero area or covers no pixel centre of the
     /// `width x height` viewport. `front` tells whether the input order
     /// was counter-clockwise in normalised device coordinates (y up).
-    pub fn new(x: [i64; 3], y: [i64; 3], width: u32, height: u32) -> Option<(ScreenTri, [usize; 3], bool)> {
+    pub fn new(
+        x: [i64; 3],
+        y: [i64; 3],
+        width: u32,
+        height: u32,
+    ) -> Option<(ScreenTri, [usize; 3], bool)> {
         let a = edge(x[0], y[0], x[1], y[1], x[2], y[2]);
         if a == 0 {
             return None;
@@ -81,7 +86,11 @@ impl ScreenTri {
         let mut bias = [0i64; 3];
         for k in 0..3 {
             let (a, b) = (k, (k + 1) % 3);
-            bias[k] = if is_top_left(x[b] - x[a], y[b] - y[a]) { 0 } else { -1 };
+            bias[k] = if is_top_left(x[b] - x[a], y[b] - y[a]) {
+                0
+            } else {
+                -1
+            };
         }
         // Pixel centres (px + 0.5) inside the bounding box.
         let lo = |v: i64| ((v - ONE / 2 + ONE - 1).div_euclid(ONE)).max(0);
@@ -92,7 +101,16 @@ impl ScreenTri {
         if x0 > x1 || y0 > y1 {
             return None;
         }
-        let t = ScreenTri { x, y, area: a.abs(), bias, x0: x0 as u32, y0: y0 as u32, x1: x1 as u32, y1: y1 as u32 };
+        let t = ScreenTri {
+            x,
+            y,
+            area: a.abs(),
+            bias,
+            x0: x0 as u32,
+            y0: y0 as u32,
+            x1: x1 as u32,
+            y1: y1 as u32,
+        };
         Some((t, order, front))
     }
 
@@ -103,7 +121,11 @@ impl ScreenTri {
     pub fn edges_at(&self, px: u32, py: u32) -> [i64; 3] {
         let (cx, cy) = (px as i64 * ONE + ONE / 2, py as i64 * ONE + ONE / 2);
         let (x, y) = (&self.x, &self.y);
-        [edge(x[0], y[0], x[1], y[1], cx, cy), edge(x[1], y[1], x[2], y[2], cx, cy), edge(x[2], y[2], x[0], y[0], cx, cy)]
+        [
+            edge(x[0], y[0], x[1], y[1], cx, cy),
+            edge(x[1], y[1], x[2], y[2], cx, cy),
+            edge(x[2], y[2], x[0], y[0], cx, cy),
+        ]
     }
 
     /// Whether edge values are inside under the top-left rule.
@@ -125,7 +147,14 @@ impl ScreenTri {
     /// Calls `f(px, py, edges)` for every covered pixel inside the inclusive
     /// rectangle `[rx0, rx1] x [ry0, ry1]`, row by row.
     #[inline]
-    pub fn raster(&self, rx0: u32, ry0: u32, rx1: u32, ry1: u32, mut f: impl FnMut(u32, u32, [i64; 3])) {
+    pub fn raster(
+        &self,
+        rx0: u32,
+        ry0: u32,
+        rx1: u32,
+        ry1: u32,
+        mut f: impl FnMut(u32, u32, [i64; 3]),
+    ) {
         let (x0, x1) = (self.x0.max(rx0), self.x1.min(rx1));
         let (y0, y1) = (self.y0.max(ry0), self.y1.min(ry1));
         if x0 > x1 || y0 > y1 {
@@ -133,7 +162,11 @@ impl ScreenTri {
         }
         // Per-pixel steps of each edge function.
         let y = &self.y;
-        let step = [(y[1] - y[0]) * ONE, (y[2] - y[1]) * ONE, (y[0] - y[2]) * ONE];
+        let step = [
+            (y[1] - y[0]) * ONE,
+            (y[2] - y[1]) * ONE,
+            (y[0] - y[2]) * ONE,
+        ];
         for py in y0..=y1 {
             let mut e = self.edges_at(x0, py);
             for px in x0..=x1 {
@@ -153,7 +186,9 @@ mod tests {
     use super::*;
 
     fn cover(t: &ScreenTri, w: u32, h: u32, grid: &mut [u32]) {
-        t.raster(0, 0, w - 1, h - 1, |x, y, _| grid[(y * w + x) as usize] += 1);
+        t.raster(0, 0, w - 1, h - 1, |x, y, _| {
+            grid[(y * w + x) as usize] += 1
+        });
     }
 
     #[test]

@@ -109,7 +109,10 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, dist: imp
         }
         if (da >= 0.0) != (db >= 0.0) {
             let t = da / (da - db);
-            scratch.push(ClipVert { p: a.p.lerp(b.p, t), lambda: a.lambda.lerp(b.lambda, t) });
+            scratch.push(ClipVert {
+                p: a.p.lerp(b.p, t),
+                lambda: a.lambda.lerp(b.lambda, t),
+            });
         }
     }
     std::mem::swap(poly, scratch);
@@ -127,7 +130,10 @@ pub fn generate_tangents(mesh: &Mesh) -> Option<Vec<Vec4>> {
     let mut bit = vec![Vec3::ZERO; mesh.positions.len()];
     for t in &mesh.indices {
         let [a, b, c] = t.map(|i| i as usize);
-        let (e1, e2) = (mesh.positions[b] - mesh.positions[a], mesh.positions[c] - mesh.positions[a]);
+        let (e1, e2) = (
+            mesh.positions[b] - mesh.positions[a],
+            mesh.positions[c] - mesh.positions[a],
+        );
         let (d1, d2) = (uvs[b] - uvs[a], uvs[c] - uvs[a]);
         let det = d1.x * d2.y - d2.x * d1.y;
         if det.abs() < 1e-20 {
@@ -147,7 +153,11 @@ pub fn generate_tangents(mesh: &Mesh) -> Option<Vec<Vec4>> {
             .zip(&mesh.normals)
             .map(|((t, b), n)| {
                 let (t, _) = tangent_frame(*n, *t, 1.0);
-                let t = if t.is_finite() { t } else { orthonormal_tangent(*n) };
+                let t = if t.is_finite() {
+                    t
+                } else {
+                    orthonormal_tangent(*n)
+                };
                 let sign = if n.cross(t).dot(*b) < 0.0 { -1.0 } else { 1.0 };
                 t.extend(sign)
             })
@@ -158,15 +168,30 @@ pub fn generate_tangents(mesh: &Mesh) -> Option<Vec<Vec4>> {
 impl<'a> Prepared<'a> {
     /// Runs the vertex stage and triangle setup. `shading` overrides the
     /// materials' shading modes.
-    pub fn new(scene: &'a Scene, width: u32, height: u32, shading: Option<ShadingMode>) -> Prepared<'a> {
+    pub fn new(
+        scene: &'a Scene,
+        width: u32,
+        height: u32,
+        shading: Option<ShadingMode>,
+    ) -> Prepared<'a> {
         let cam = scene.camera_or_framing();
         let view = cam.view();
         let vp = cam.projection(width as f32 / height as f32) * view;
-        let lights = if scene.lights.is_empty() { Scene::default_lights() } else { scene.lights.clone() };
+        let lights = if scene.lights.is_empty() {
+            Scene::default_lights()
+        } else {
+            scene.lights.clone()
+        };
         let tangents: Vec<_> = scene
             .meshes
             .iter()
-            .map(|m| if scene.materials[m.material].illumination.is_anisotropic() { generate_tangents(m) } else { None })
+            .map(|m| {
+                if scene.materials[m.material].illumination.is_anisotropic() {
+                    generate_tangents(m)
+                } else {
+                    None
+                }
+            })
             .collect();
         let mut first_prim = Vec::with_capacity(scene.meshes.len());
         let mut jobs = Vec::with_capacity(scene.triangle_count());
@@ -174,9 +199,21 @@ impl<'a> Prepared<'a> {
             first_prim.push(jobs.len() as u32);
             jobs.extend((0..m.indices.len()).map(|ti| (mi as u32, ti as u32)));
         }
-        let ctx = SetupCtx { scene, vp, eye: cam.eye, lights: &lights, tangents: &tangents, width, height, shading };
-        let per_tri: Vec<(Option<Triangle>, Vec<SubTri>)> =
-            jobs.par_iter().enumerate().map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti)).collect();
+        let ctx = SetupCtx {
+            scene,
+            vp,
+            eye: cam.eye,
+            lights: &lights,
+            tangents: &tangents,
+            width,
+            height,
+            shading,
+        };
+        let per_tri: Vec<(Option<Triangle>, Vec<SubTri>)> = jobs
+            .par_iter()
+            .enumerate()
+            .map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti))
+            .collect();
         let mut tris = Vec::with_capacity(per_tri.len());
         let mut subs = Vec::new();
         let mut sub_range = Vec::with_capacity(per_tri.len());
@@ -186,13 +223,27 @@ impl<'a> Prepared<'a> {
             sub_range.push((start, subs.len() as u32));
             tris.push(t);
         }
-        Prepared { scene, eye: cam.eye, view, lights, tris, subs, sub_range, tangents, first_prim, width, height }
+        Prepared {
+            scene,
+            eye: cam.eye,
+            view,
+            lights,
+            tris,
+            subs,
+            sub_range,
+            tangents,
+            first_prim,
+            width,
+            height,
+        }
     }
 
     /// The triangle of a screen triangle.
     #[inline]
     pub fn triangle(&self, sub: &SubTri) -> &Triangle {
-        self.tris[sub.prim as usize].as_ref().expect("screen triangles exist only for set-up triangles")
+        self.tris[sub.prim as usize]
+            .as_ref()
+            .expect("screen triangles exist only for set-up triangles")
     }
 
     /// Whether a screen triangle belongs to a translucent material.
@@ -221,9 +272,18 @@ impl SetupCtx<'_> {
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
         let mut poly: Vec<ClipVert> = vec![
-            ClipVert { p: self.vp * pos[0].extend(1.0), lambda: Vec3::X },
-            ClipVert { p: self.vp * pos[1].extend(1.0), lambda: Vec3::Y },
-            ClipVert { p: self.vp * pos[2].extend(1.0), lambda: Vec3::Z },
+            ClipVert {
+                p: self.vp * pos[0].extend(1.0),
+                lambda: Vec3::X,
+            },
+            ClipVert {
+                p: self.vp * pos[1].extend(1.0),
+                lambda: Vec3::Y,
+            },
+            ClipVert {
+                p: self.vp * pos[2].extend(1.0),
+                lambda: Vec3::Z,
+            },
         ];
         let mut scratch = Vec::with_capacity(9);
         clip_polygon(&mut poly, &mut scratch, |p| p.z);
@@ -242,14 +302,24 @@ impl SetupCtx<'_> {
             .map(|v| {
                 let iw = 1.0 / v.p.w;
                 let (nx, ny, nz) = (v.p.x * iw, v.p.y * iw, v.p.z * iw);
-                (snap((nx + 1.0) * 0.5 * w), snap((1.0 - ny) * 0.5 * h), nz.clamp(0.0, 1.0), iw)
+                (
+                    snap((nx + 1.0) * 0.5 * w),
+                    snap((1.0 - ny) * 0.5 * h),
+                    nz.clamp(0.0, 1.0),
+                    iw,
+                )
             })
             .collect();
         let mut subs = Vec::new();
         let mut facing: Option<bool> = None;
         for k in 1..poly.len() - 1 {
             let vi = [0, k, k + 1];
-            let Some((tri, order, front)) = ScreenTri::new(vi.map(|i| screen[i].0), vi.map(|i| screen[i].1), self.width, self.height) else {
+            let Some((tri, order, front)) = ScreenTri::new(
+                vi.map(|i| screen[i].0),
+                vi.map(|i| screen[i].1),
+                self.width,
+                self.height,
+            ) else {
                 continue;
             };
             // All pieces of a clipped triangle share its orientation; the first decides.
@@ -266,13 +336,19 @@ impl SetupCtx<'_> {
                 lambda: v.map(|i| poly[i].lambda),
             });
         }
-        let Some(front) = facing else { return (None, Vec::new()) };
+        let Some(front) = facing else {
+            return (None, Vec::new());
+        };
         if subs.is_empty() {
             return (None, Vec::new());
         }
         let flipped = !front;
         let sign = if flipped { -1.0 } else { 1.0 };
-        let face = (pos[1] - pos[0]).cross(pos[2] - pos[0]).try_normalize().unwrap_or(Vec3::Z) * sign;
+        let face = (pos[1] - pos[0])
+            .cross(pos[2] - pos[0])
+            .try_normalize()
+            .unwrap_or(Vec3::Z)
+            * sign;
         let mode = self.shading.unwrap_or(material.shading);
         let lighting = if material.unlit {
             Lighting::None
@@ -289,7 +365,15 @@ impl SetupCtx<'_> {
                     let c = (pos[0] + pos[1] + pos[2]) / 3.0;
                     let v = (self.eye - c).try_normalize().unwrap_or(face);
                     let (t, b) = frame(face, None);
-                    Lighting::Flat(illuminate(&material.illumination, self.lights, c, face, t, b, v))
+                    Lighting::Flat(illuminate(
+                        &material.illumination,
+                        self.lights,
+                        c,
+                        face,
+                        t,
+                        b,
+                        v,
+                    ))
                 }
                 ShadingMode::Gouraud => Lighting::Gouraud(std::array::from_fn(|k| {
                     let n = mesh.normals[idx[k] as usize] * sign;
@@ -300,6 +384,15 @@ impl SetupCtx<'_> {
                 ShadingMode::Phong => Lighting::PerFragment,
             }
         };
-        (Some(Triangle { mesh: mi, verts: idx, face, flipped, lighting }), subs)
+        (
+            Some(Triangle {
+                mesh: mi,
+                verts: idx,
+                face,
+                flipped,
+                lighting,
+            }),
+            subs,
+        )
     }
 }

@@ -3,9 +3,14 @@
 
 use super::setup::{Lighting, Prepared, SubTri};
 use crate::fragment::Fragment;
-use crate::shading::interpolate::{lerp3, perspective_correct, phong_normal, tangent_frame, orthonormal_tangent};
+use crate::shading::interpolate::{
+    lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame,
+};
 use crate::shading::opacity::OpacityModel;
-use crate::shading::{illumination::illuminate, make_fragment, path_factor, surface_albedo, surface_radiance, Reflectance};
+use crate::shading::{
+    illumination::illuminate, make_fragment, path_factor, surface_albedo, surface_radiance,
+    Reflectance,
+};
 use glam::{Vec2, Vec3, Vec4};
 
 /// What the fragment stage needs besides the scene.
@@ -36,7 +41,11 @@ pub fn weights(sub: &SubTri, x: u32, y: u32) -> Weights {
     let p = perspective_correct(s, Vec3::from(sub.inv_w));
     let [l0, l1, l2] = sub.lambda;
     let depth = (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0);
-    Weights { persp: lerp3(p, l0, l1, l2), screen: lerp3(s, l0, l1, l2), depth }
+    Weights {
+        persp: lerp3(p, l0, l1, l2),
+        screen: lerp3(s, l0, l1, l2),
+        depth,
+    }
 }
 
 /// Depth of `sub` at pixel (x, y) (cheap: no attribute work).
@@ -50,8 +59,14 @@ fn uv_and_color(prep: &Prepared, sub: &SubTri, w: Vec3) -> (Vec2, Vec4) {
     let t = prep.triangle(sub);
     let m = &prep.scene.meshes[t.mesh as usize];
     let [a, b, c] = t.verts.map(|i| i as usize);
-    let uv = m.uvs.as_ref().map_or(Vec2::ZERO, |u| lerp3(w, u[a], u[b], u[c]));
-    let col = m.colors.as_ref().map_or(Vec4::ONE, |u| lerp3(w, u[a], u[b], u[c]));
+    let uv = m
+        .uvs
+        .as_ref()
+        .map_or(Vec2::ZERO, |u| lerp3(w, u[a], u[b], u[c]));
+    let col = m
+        .colors
+        .as_ref()
+        .map_or(Vec4::ONE, |u| lerp3(w, u[a], u[b], u[c]));
     (uv, col)
 }
 
@@ -74,7 +89,16 @@ pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams)
     let albedo = surface_albedo(mat, &prep.scene.textures, uv, col);
     let [a, b, c] = t.verts.map(|i| i as usize);
     let needs_pos = matches!(t.lighting, Lighting::PerFragment) || params.grazing;
-    let pos = if needs_pos { lerp3(w.persp, mesh.positions[a], mesh.positions[b], mesh.positions[c]) } else { Vec3::ZERO };
+    let pos = if needs_pos {
+        lerp3(
+            w.persp,
+            mesh.positions[a],
+            mesh.positions[b],
+            mesh.positions[c],
+        )
+    } else {
+        Vec3::ZERO
+    };
     let mut normal = t.face;
     let refl = match &t.lighting {
         Lighting::None => Reflectance::default(),
@@ -85,7 +109,13 @@ pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams)
         },
         Lighting::PerFragment => {
             let s = if t.flipped { -1.0 } else { 1.0 };
-            let n = phong_normal(w.persp, mesh.normals[a] * s, mesh.normals[b] * s, mesh.normals[c] * s, t.face);
+            let n = phong_normal(
+                w.persp,
+                mesh.normals[a] * s,
+                mesh.normals[b] * s,
+                mesh.normals[c] * s,
+                t.face,
+            );
             normal = n;
             let (tan, bit) = match &prep.tangents[t.mesh as usize] {
                 Some(tg) => {
@@ -105,5 +135,13 @@ pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams)
     } else {
         1.0
     };
-    make_fragment(mat, params.opacity, radiance, albedo.w.clamp(0.0, 1.0), path, w.depth, sub.prim)
+    make_fragment(
+        mat,
+        params.opacity,
+        radiance,
+        albedo.w.clamp(0.0, 1.0),
+        path,
+        w.depth,
+        sub.prim,
+    )
 }

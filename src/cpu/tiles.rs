@@ -59,7 +59,12 @@ pub fn grid(width: u32, height: u32) -> (u32, Vec<Tile>) {
 
 /// Bins screen triangles (indices into `prep.subs`, in the order given) to
 /// the tiles their bounds overlap. Each tile's list keeps the given order.
-pub fn bin(prep: &Prepared, tiles_x: u32, n_tiles: usize, order: impl Iterator<Item = u32>) -> Vec<Vec<u32>> {
+pub fn bin(
+    prep: &Prepared,
+    tiles_x: u32,
+    n_tiles: usize,
+    order: impl Iterator<Item = u32>,
+) -> Vec<Vec<u32>> {
     let mut lists = vec![Vec::new(); n_tiles];
     for s in order {
         let t = &prep.subs[s as usize].tri;

@@ -60,9 +60,19 @@ impl std::str::FromStr for ShadingMode {
 pub enum Illumination {
     /// Phong (reflection vector) lobe: `ka` ambient and `kd` diffuse weights of
     /// the base colour, `ks` white specular weight, `shininess` exponent.
-    Phong { ka: f32, kd: f32, ks: f32, shininess: f32 },
+    Phong {
+        ka: f32,
+        kd: f32,
+        ks: f32,
+        shininess: f32,
+    },
     /// Blinn-Phong (half vector) lobe, same parameters as Phong.
-    BlinnPhong { ka: f32, kd: f32, ks: f32, shininess: f32 },
+    BlinnPhong {
+        ka: f32,
+        kd: f32,
+        ks: f32,
+        shininess: f32,
+    },
     /// Cook-Torrance: Beckmann distribution of the given RMS slope
     /// `roughness`, Schlick Fresnel from `f0`, Cook-Torrance V-cavity
     /// geometric attenuation; Lambert diffuse weighted by `kd`.
@@ -89,7 +99,12 @@ impl Illumination {
     }
     /// The default for imported glTF materials: Cook-Torrance from the
     /// metallic-roughness parameters is out of scope, so Blinn-Phong.
-    pub const DEFAULT: Illumination = Illumination::BlinnPhong { ka: 0.15, kd: 1.0, ks: 0.25, shininess: 32.0 };
+    pub const DEFAULT: Illumination = Illumination::BlinnPhong {
+        ka: 0.15,
+        kd: 1.0,
+        ks: 0.25,
+        shininess: 32.0,
+    };
 }
 
 /// How the material's alpha is used (glTF `alphaMode`).
@@ -297,7 +312,9 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
             n[i as usize] += f;
         }
     }
-    n.into_iter().map(|v| v.try_normalize().unwrap_or(Vec3::Z)).collect()
+    n.into_iter()
+        .map(|v| v.try_normalize().unwrap_or(Vec3::Z))
+        .collect()
 }
 
 impl Scene {
@@ -316,7 +333,9 @@ impl Scene {
     /// The scene's camera, or one that frames its bounds.
     pub fn camera_or_framing(&self) -> Camera {
         self.camera.unwrap_or_else(|| {
-            let (lo, hi) = self.bounds().unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+            let (lo, hi) = self
+                .bounds()
+                .unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
             Camera::framing(lo, hi)
         })
     }
@@ -325,9 +344,17 @@ impl Scene {
     /// left behind the camera, a dimmer fill, and some ambient.
     pub fn default_lights() -> Vec<Light> {
         vec![
-            Light::Directional { direction: Vec3::new(0.4, -0.7, -0.6), irradiance: Vec3::splat(2.4) },
-            Light::Directional { direction: Vec3::new(-0.6, -0.2, -0.5), irradiance: Vec3::splat(0.8) },
-            Light::Ambient { radiance: Vec3::splat(0.25) },
+            Light::Directional {
+                direction: Vec3::new(0.4, -0.7, -0.6),
+                irradiance: Vec3::splat(2.4),
+            },
+            Light::Directional {
+                direction: Vec3::new(-0.6, -0.2, -0.5),
+                irradiance: Vec3::splat(0.8),
+            },
+            Light::Ambient {
+                radiance: Vec3::splat(0.25),
+            },
         ]
     }
 
@@ -336,7 +363,10 @@ impl Scene {
     /// opaque model. Materials become double-sided so that the inside shows.
     pub fn force_alpha(&mut self, alpha: f32) -> Result<()> {
         if !(0.0..=1.0).contains(&alpha) {
-            return Err(Error::option("force-alpha", format!("{alpha} is not in [0, 1]")));
+            return Err(Error::option(
+                "force-alpha",
+                format!("{alpha} is not in [0, 1]"),
+            ));
         }
         for m in &mut self.materials {
             m.alpha_mode = AlphaMode::Blend;
@@ -356,12 +386,19 @@ impl Scene {
     pub fn validate(&self) -> Result<()> {
         for (mi, m) in self.materials.iter().enumerate() {
             let at = || format!("material {mi} '{}'", m.name);
-            let finite4 = m.base_color.is_finite() && m.emissive.is_finite() && m.absorption.is_finite();
+            let finite4 =
+                m.base_color.is_finite() && m.emissive.is_finite() && m.absorption.is_finite();
             if !finite4 || !m.thickness.is_finite() {
-                return Err(Error::scene(at(), "non-finite colour, emission, absorption or thickness"));
+                return Err(Error::scene(
+                    at(),
+                    "non-finite colour, emission, absorption or thickness",
+                ));
             }
             if !(0.0..=1.0).contains(&m.base_color.w) {
-                return Err(Error::scene(at(), format!("opacity {} is outside [0, 1]", m.base_color.w)));
+                return Err(Error::scene(
+                    at(),
+                    format!("opacity {} is outside [0, 1]", m.base_color.w),
+                ));
             }
             if m.base_color.truncate().min_element() < 0.0 || m.emissive.min_element() < 0.0 {
                 return Err(Error::scene(at(), "negative colour or emission"));
@@ -369,7 +406,11 @@ impl Scene {
             if m.absorption.min_element() < 0.0 || m.thickness < 0.0 {
                 return Err(Error::scene(
                     at(),
-                    format!("negative absorption {:?} or thickness {}", m.absorption.to_array(), m.thickness),
+                    format!(
+                        "negative absorption {:?} or thickness {}",
+                        m.absorption.to_array(),
+                        m.thickness
+                    ),
                 ));
             }
             if let AlphaMode::Mask { cutoff } = m.alpha_mode {
@@ -379,16 +420,31 @@ impl Scene {
             }
             if let Some(t) = m.base_color_texture {
                 if t >= self.textures.len() {
-                    return Err(Error::scene(at(), format!("texture {t} does not exist ({} textures)", self.textures.len())));
+                    return Err(Error::scene(
+                        at(),
+                        format!(
+                            "texture {t} does not exist ({} textures)",
+                            self.textures.len()
+                        ),
+                    ));
                 }
             }
-            crate::shading::illumination::validate(&m.illumination).map_err(|e| Error::scene(at(), e))?;
+            crate::shading::illumination::validate(&m.illumination)
+                .map_err(|e| Error::scene(at(), e))?;
         }
         for (ti, t) in self.textures.iter().enumerate() {
-            if t.width == 0 || t.height == 0 || t.texels.len() != t.width as usize * t.height as usize {
+            if t.width == 0
+                || t.height == 0
+                || t.texels.len() != t.width as usize * t.height as usize
+            {
                 return Err(Error::scene(
                     format!("texture {ti} '{}'", t.name),
-                    format!("size {}x{} with {} texels", t.width, t.height, t.texels.len()),
+                    format!(
+                        "size {}x{} with {} texels",
+                        t.width,
+                        t.height,
+                        t.texels.len()
+                    ),
                 ));
             }
         }
@@ -397,14 +453,30 @@ impl Scene {
         }
         for (li, l) in self.lights.iter().enumerate() {
             let ok = match *l {
-                Light::Directional { direction, irradiance } => {
-                    direction.is_finite() && direction.length_squared() > 0.0 && irradiance.is_finite() && irradiance.min_element() >= 0.0
+                Light::Directional {
+                    direction,
+                    irradiance,
+                } => {
+                    direction.is_finite()
+                        && direction.length_squared() > 0.0
+                        && irradiance.is_finite()
+                        && irradiance.min_element() >= 0.0
                 }
-                Light::Point { position, intensity } => position.is_finite() && intensity.is_finite() && intensity.min_element() >= 0.0,
-                Light::Ambient { radiance } => radiance.is_finite() && radiance.min_element() >= 0.0,
+                Light::Point {
+                    position,
+                    intensity,
+                } => {
+                    position.is_finite() && intensity.is_finite() && intensity.min_element() >= 0.0
+                }
+                Light::Ambient { radiance } => {
+                    radiance.is_finite() && radiance.min_element() >= 0.0
+                }
             };
             if !ok {
-                return Err(Error::scene(format!("light {li}"), "non-finite or negative value, or zero direction"));
+                return Err(Error::scene(
+                    format!("light {li}"),
+                    "non-finite or negative value, or zero direction",
+                ));
             }
         }
         if let Some(c) = &self.camera {
@@ -430,10 +502,19 @@ fn validate_mesh(m: &Mesh, materials: usize) -> Result<()> {
     let at = |what: String| format!("{}: {what}", m.name);
     let n = m.positions.len();
     if m.material >= materials {
-        return Err(Error::scene(at("material".into()), format!("material {} does not exist ({materials} materials)", m.material)));
+        return Err(Error::scene(
+            at("material".into()),
+            format!(
+                "material {} does not exist ({materials} materials)",
+                m.material
+            ),
+        ));
     }
     if m.normals.len() != n {
-        return Err(Error::scene(at("normals".into()), format!("{} normals for {n} positions", m.normals.len())));
+        return Err(Error::scene(
+            at("normals".into()),
+            format!("{} normals for {n} positions", m.normals.len()),
+        ));
     }
     let lens = [
         ("tangents", m.tangents.as_ref().map(Vec::len)),
@@ -443,25 +524,40 @@ fn validate_mesh(m: &Mesh, materials: usize) -> Result<()> {
     for (name, len) in lens {
         if let Some(len) = len {
             if len != n {
-                return Err(Error::scene(at(name.into()), format!("{len} values for {n} positions")));
+                return Err(Error::scene(
+                    at(name.into()),
+                    format!("{len} values for {n} positions"),
+                ));
             }
         }
     }
     if let Some(i) = m.positions.iter().position(|p| !p.is_finite()) {
-        return Err(Error::scene(at(format!("vertex {i}")), format!("non-finite position {:?}", m.positions[i].to_array())));
+        return Err(Error::scene(
+            at(format!("vertex {i}")),
+            format!("non-finite position {:?}", m.positions[i].to_array()),
+        ));
     }
     if let Some(i) = m.normals.iter().position(|p| !p.is_finite()) {
         return Err(Error::scene(at(format!("vertex {i}")), "non-finite normal"));
     }
     if let Some(i) = m.uvs.iter().flatten().position(|p| !p.is_finite()) {
-        return Err(Error::scene(at(format!("vertex {i}")), "non-finite texture coordinate"));
+        return Err(Error::scene(
+            at(format!("vertex {i}")),
+            "non-finite texture coordinate",
+        ));
     }
     if let Some(i) = m.colors.iter().flatten().position(|p| !p.is_finite()) {
-        return Err(Error::scene(at(format!("vertex {i}")), "non-finite vertex colour"));
+        return Err(Error::scene(
+            at(format!("vertex {i}")),
+            "non-finite vertex colour",
+        ));
     }
     for (ti, t) in m.indices.iter().enumerate() {
         if let Some(&bad) = t.iter().find(|&&i| i as usize >= n) {
-            return Err(Error::scene(at(format!("triangle {ti}")), format!("index {bad} out of range ({n} vertices)")));
+            return Err(Error::scene(
+                at(format!("triangle {ti}")),
+                format!("index {bad} out of range ({n} vertices)"),
+            ));
         }
         // In f64 so that tiny but valid triangles (scale 1e-20) do not underflow.
         let [a, b, c] = t.map(|i| m.positions[i as usize].as_dvec3());

@@ -1,1 +1,3 @@
-pub fn build(_n:&str)->crate::Result<crate::Scene>{todo!()}
+pub fn build(_n: &str) -> crate::Result<crate::Scene> {
+    todo!()
+}

@@ -46,11 +46,25 @@ pub fn validate(m: &Illumination) -> Result<(), String> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
-            Err(format!("{} parameter {name} = {v} is outside [{lo}, {hi}]", m.name()))
+            Err(format!(
+                "{} parameter {name} = {v} is outside [{lo}, {hi}]",
+                m.name()
+            ))
         }
     };
     match *m {
-        Illumination::Phong { ka, kd, ks, shininess } | Illumination::BlinnPhong { ka, kd, ks, shininess } => {
+        Illumination::Phong {
+            ka,
+            kd,
+            ks,
+            shininess,
+        }
+        | Illumination::BlinnPhong {
+            ka,
+            kd,
+            ks,
+            shininess,
+        } => {
             ok("ka", ka, 0.0, 1e3)?;
             ok("kd", kd, 0.0, 1e3)?;
             ok("ks", ks, 0.0, 1e3)?;
@@ -96,7 +110,9 @@ pub fn beckmann(n_dot_h: f32, m: f32) -> f32 {
 #[inline]
 pub fn geometric_attenuation(n_dot_h: f32, n_dot_v: f32, n_dot_l: f32, v_dot_h: f32) -> f32 {
     let vh = v_dot_h.max(1e-12);
-    (2.0 * n_dot_h * n_dot_v / vh).min(2.0 * n_dot_h * n_dot_l / vh).min(1.0)
+    (2.0 * n_dot_h * n_dot_v / vh)
+        .min(2.0 * n_dot_h * n_dot_l / vh)
+        .min(1.0)
 }
 
 /// Ashikhmin-Shirley exponent `(nu (h.t)^2 + nv (h.b)^2) / (1 - (n.h)^2)`,
@@ -128,15 +144,33 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
     let h = h.unwrap_or(n);
     let nh = n.dot(h).max(0.0);
     match *model {
-        Illumination::Phong { kd, ks, shininess, .. } => {
+        Illumination::Phong {
+            kd, ks, shininess, ..
+        } => {
             let r = 2.0 * nl * n - l;
             let rv = r.dot(v).max(0.0);
-            let s = if nv > 0.0 { ks * (shininess + 2.0) / (2.0 * PI) * rv.powf(shininess) } else { 0.0 };
-            Reflectance { diffuse: Vec3::splat(kd / PI), specular: Vec3::splat(s) }
+            let s = if nv > 0.0 {
+                ks * (shininess + 2.0) / (2.0 * PI) * rv.powf(shininess)
+            } else {
+                0.0
+            };
+            Reflectance {
+                diffuse: Vec3::splat(kd / PI),
+                specular: Vec3::splat(s),
+            }
         }
-        Illumination::BlinnPhong { kd, ks, shininess, .. } => {
-            let s = if spec_ok { ks * (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess) } else { 0.0 };
-            Reflectance { diffuse: Vec3::splat(kd / PI), specular: Vec3::splat(s) }
+        Illumination::BlinnPhong {
+            kd, ks, shininess, ..
+        } => {
+            let s = if spec_ok {
+                ks * (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess)
+            } else {
+                0.0
+            };
+            Reflectance {
+                diffuse: Vec3::splat(kd / PI),
+                specular: Vec3::splat(s),
+            }
         }
         Illumination::CookTorrance { roughness, f0, kd } => {
             let specular = if spec_ok {
@@ -148,9 +182,17 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
             } else {
                 Vec3::ZERO
             };
-            Reflectance { diffuse: Vec3::splat(kd / PI), specular }
+            Reflectance {
+                diffuse: Vec3::splat(kd / PI),
+                specular,
+            }
         }
-        Illumination::AshikhminShirley { nu, nv: nv_exp, rs, rd } => {
+        Illumination::AshikhminShirley {
+            nu,
+            nv: nv_exp,
+            rs,
+            rd,
+        } => {
             let diffuse_scalar = 28.0 * rd / (23.0 * PI);
             let lobe = |x: f32| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
             let diffuse = (Vec3::ONE - rs) * (diffuse_scalar * lobe(nl) * lobe(nv));
@@ -180,15 +222,29 @@ pub fn ambient_weight(model: &Illumination) -> f32 {
 
 /// Outgoing radiance towards `v` at `pos` summed over `lights`, as a
 /// [`Reflectance`] (BRDF times irradiance times `n.l`, plus ambient).
-pub fn illuminate(model: &Illumination, lights: &[Light], pos: Vec3, n: Vec3, t: Vec3, b: Vec3, v: Vec3) -> Reflectance {
+pub fn illuminate(
+    model: &Illumination,
+    lights: &[Light],
+    pos: Vec3,
+    n: Vec3,
+    t: Vec3,
+    b: Vec3,
+    v: Vec3,
+) -> Reflectance {
     let mut out = Reflectance::default();
     for light in lights {
         let (l, e) = match *light {
-            Light::Directional { direction, irradiance } => match (-direction).try_normalize() {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => match (-direction).try_normalize() {
                 Some(l) => (l, irradiance),
                 None => continue,
             },
-            Light::Point { position, intensity } => {
+            Light::Point {
+                position,
+                intensity,
+            } => {
                 let d = position - pos;
                 let d2 = d.length_squared();
                 match d.try_normalize() {
@@ -219,15 +275,38 @@ mod tests {
     use proptest::prelude::*;
 
     fn unit(theta: f32, phi: f32) -> Vec3 {
-        Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+        Vec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        )
     }
 
     fn models() -> Vec<Illumination> {
         vec![
-            Illumination::Phong { ka: 0.1, kd: 0.8, ks: 0.5, shininess: 20.0 },
-            Illumination::BlinnPhong { ka: 0.1, kd: 0.8, ks: 0.5, shininess: 60.0 },
-            Illumination::CookTorrance { roughness: 0.3, f0: Vec3::new(0.04, 0.5, 0.9), kd: 0.7 },
-            Illumination::AshikhminShirley { nu: 10.0, nv: 400.0, rs: Vec3::splat(0.3), rd: 0.8 },
+            Illumination::Phong {
+                ka: 0.1,
+                kd: 0.8,
+                ks: 0.5,
+                shininess: 20.0,
+            },
+            Illumination::BlinnPhong {
+                ka: 0.1,
+                kd: 0.8,
+                ks: 0.5,
+                shininess: 60.0,
+            },
+            Illumination::CookTorrance {
+                roughness: 0.3,
+                f0: Vec3::new(0.04, 0.5, 0.9),
+                kd: 0.7,
+            },
+            Illumination::AshikhminShirley {
+                nu: 10.0,
+                nv: 400.0,
+                rs: Vec3::splat(0.3),
+                rd: 0.8,
+            },
         ]
     }
 
@@ -263,7 +342,12 @@ mod tests {
 
     #[test]
     fn anisotropic_lobe_depends_on_frame() {
-        let m = Illumination::AshikhminShirley { nu: 5.0, nv: 500.0, rs: Vec3::splat(0.2), rd: 0.5 };
+        let m = Illumination::AshikhminShirley {
+            nu: 5.0,
+            nv: 500.0,
+            rs: Vec3::splat(0.2),
+            rd: 0.5,
+        };
         let l = unit(0.6, 0.0);
         let v = unit(0.4, 2.5);
         let a = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
@@ -274,9 +358,17 @@ mod tests {
     #[test]
     fn grazing_and_degenerate_directions_are_finite() {
         for m in models() {
-            for (l, v) in [(Vec3::X, -Vec3::X), (Vec3::Z, -Vec3::Z), (Vec3::new(1.0, 0.0, 1e-7).normalize(), Vec3::Z), (Vec3::Z, Vec3::Z)] {
+            for (l, v) in [
+                (Vec3::X, -Vec3::X),
+                (Vec3::Z, -Vec3::Z),
+                (Vec3::new(1.0, 0.0, 1e-7).normalize(), Vec3::Z),
+                (Vec3::Z, Vec3::Z),
+            ] {
                 let f = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
-                assert!(f.diffuse.is_finite() && f.specular.is_finite(), "{m:?} {l} {v} {f:?}");
+                assert!(
+                    f.diffuse.is_finite() && f.specular.is_finite(),
+                    "{m:?} {l} {v} {f:?}"
+                );
             }
         }
     }

@@ -83,7 +83,9 @@ pub fn orthonormal_tangent(n: Vec3) -> Vec3 {
 /// is `sign * n x t`.
 #[inline]
 pub fn tangent_frame(n: Vec3, t: Vec3, sign: f32) -> (Vec3, Vec3) {
-    let t = (t - n * n.dot(t)).try_normalize().unwrap_or_else(|| orthonormal_tangent(n));
+    let t = (t - n * n.dot(t))
+        .try_normalize()
+        .unwrap_or_else(|| orthonormal_tangent(n));
     let s = if sign < 0.0 { -1.0 } else { 1.0 };
     (t, n.cross(t) * s)
 }
@@ -141,7 +143,12 @@ mod tests {
 
     #[test]
     fn generated_tangent_is_orthonormal() {
-        for n in [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(1.0, 2.0, -3.0).normalize()] {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(1.0, 2.0, -3.0).normalize(),
+        ] {
             let t = orthonormal_tangent(n);
             assert!(t.dot(n).abs() < 1e-6 && (t.length() - 1.0).abs() < 1e-6);
         }

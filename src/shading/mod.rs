@@ -24,7 +24,12 @@ pub use illumination::Reflectance;
 /// Albedo and alpha at a fragment: base colour factor times vertex colour
 /// times the texture (sampled bilinearly).
 #[inline]
-pub fn surface_albedo(material: &Material, textures: &[Texture], uv: Vec2, vertex_color: Vec4) -> Vec4 {
+pub fn surface_albedo(
+    material: &Material,
+    textures: &[Texture],
+    uv: Vec2,
+    vertex_color: Vec4,
+) -> Vec4 {
     let mut c = material.base_color * vertex_color;
     if let Some(t) = material.base_color_texture.and_then(|i| textures.get(i)) {
         c *= texture::sample_bilinear(t, uv);
@@ -46,7 +51,11 @@ pub fn alpha_test(material: &Material, alpha: f32) -> bool {
 /// materials; plus emission. Never negative.
 #[inline]
 pub fn surface_radiance(material: &Material, albedo: Vec3, reflectance: &Reflectance) -> Vec3 {
-    let lit = if material.unlit { albedo } else { reflectance.radiance(albedo) };
+    let lit = if material.unlit {
+        albedo
+    } else {
+        reflectance.radiance(albedo)
+    };
     (lit + material.emissive).max(Vec3::ZERO)
 }
 
@@ -66,12 +75,29 @@ pub fn path_factor(n_dot_v: f32) -> f32 {
 /// Opaque and masked materials give opacity 1; translucent ones turn their
 /// optical depth into opacity with `model`, per channel, and premultiply.
 #[inline]
-pub fn make_fragment(material: &Material, model: OpacityModel, radiance: Vec3, alpha: f32, path: f32, depth: f32, prim: u32) -> Fragment {
+pub fn make_fragment(
+    material: &Material,
+    model: OpacityModel,
+    radiance: Vec3,
+    alpha: f32,
+    path: f32,
+    depth: f32,
+    prim: u32,
+) -> Fragment {
     let opacity = if material.is_translucent() {
         let tau = opacity::optical_depth(alpha, material.absorption, material.thickness, path);
-        Vec3::new(model.opacity(tau.x), model.opacity(tau.y), model.opacity(tau.z))
+        Vec3::new(
+            model.opacity(tau.x),
+            model.opacity(tau.y),
+            model.opacity(tau.z),
+        )
     } else {
         Vec3::ONE
     };
-    Fragment { color: (radiance * opacity).to_array(), depth, opacity: opacity.to_array(), prim }
+    Fragment {
+        color: (radiance * opacity).to_array(),
+        depth,
+        opacity: opacity.to_array(),
+        prim,
+    }
 }

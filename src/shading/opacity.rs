@@ -113,7 +113,11 @@ impl std::str::FromStr for OpacityModel {
         match s {
             "exact" => Ok(OpacityModel::Exact),
             "linear" => Ok(OpacityModel::Linear),
-            _ => Err(crate::Error::UnknownName { kind: "opacity model", name: s.into(), known: "exact, linear".into() }),
+            _ => Err(crate::Error::UnknownName {
+                kind: "opacity model",
+                name: s.into(),
+                known: "exact, linear".into(),
+            }),
         }
     }
 }
@@ -147,7 +151,10 @@ mod tests {
         for a in [0.0f32, 1e-7, 0.1, 0.45, 0.9, 0.999_999, 1.0] {
             let back = exact_opacity(alpha_optical_depth(a));
             // ln_1p then expm1: a few ulps of a.
-            assert!((back - a).abs() <= 4.0 * f32::EPSILON * a.max(1e-30), "{a} -> {back}");
+            assert!(
+                (back - a).abs() <= 4.0 * f32::EPSILON * a.max(1e-30),
+                "{a} -> {back}"
+            );
         }
     }
 }

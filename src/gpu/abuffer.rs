@@ -1,0 +1,260 @@
+//! The A-buffer on the GPU (mirrors `cpu/abuffer.rs`; the per-pixel logic
+//! is `composite::abuffer::resolve`, in `shaders/abuffer.wgsl`).
+//!
+//! 1. A counting pass: per-pixel atomic counts of the translucent fragments
+//!    in front of the opaque surface.
+//! 2. The counts come back to the host, which plans tiles: bands of rows
+//!    (or runs of one row) whose fragments fit one fragment buffer, whose
+//!    size is the least of the device's storage-binding limit, its buffer
+//!    limit and what `RenderOptions::max_memory` leaves after the per-pixel
+//!    storage. A frame that fits is one tile. Only a single pixel deeper
+//!    than a whole buffer is an error (`OutOfMemory`); nothing is dropped.
+//! 3. Per tile: per-pixel offsets (a prefix sum on the host), a store pass
+//!    scissored to the tile that shades and appends every fragment, and a
+//!    compute pass that sorts each pixel by (depth, primitive id) and
+//!    composites front to back.
+//!
+//! Storage: a whole [`Fragment`](crate::Fragment) (32 bytes) per fragment,
+//! since fragments are shaded when stored; the CPU stores 8-byte keys and
+//! shades after sorting. Packing colour and opacity to reach 12 bytes is
+//! not done yet.
+
+use super::layout::{TileRect, BYTES_PER_FRAGMENT};
+use super::opaque::{draw_pass, OpaqueTargets};
+use super::{FrameCtx, Group1};
+use crate::error::{Error, Result};
+use crate::frame::RenderStats;
+
+/// Bytes of per-pixel storage besides fragments: counts, cursor, offsets,
+/// the output pixel and the opaque pass's colour, key and depth targets.
+pub const BYTES_PER_PIXEL: u64 = 4 + 4 + 4 + 16 + 16 + 8 + 4;
+
+/// A tile and the fragments in it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlannedTile {
+    /// The rectangle.
+    pub rect: TileRect,
+    /// Its fragments.
+    pub fragments: u64,
+}
+
+/// Splits a `width x height` frame with per-pixel fragment `counts` into
+/// tiles of at most `cap` fragments: bands of whole rows, and a row that
+/// alone exceeds `cap` into runs of pixels. `Err` if one pixel exceeds `cap`.
+pub fn plan_tiles(
+    counts: &[u32],
+    width: u32,
+    height: u32,
+    cap: u64,
+) -> std::result::Result<Vec<PlannedTile>, u64> {
+    let w = width as usize;
+    let mut tiles = Vec::new();
+    let band = |y0: u32, y1: u32, n: u64| PlannedTile {
+        rect: TileRect {
+            x0: 0,
+            y0,
+            width,
+            height: y1 - y0,
+        },
+        fragments: n,
+    };
+    let (mut y0, mut acc) = (0u32, 0u64);
+    for y in 0..height {
+        let row = &counts[y as usize * w..(y as usize + 1) * w];
+        let s: u64 = row.iter().map(|&c| c as u64).sum();
+        if s > cap {
+            if y > y0 {
+                tiles.push(band(y0, y, acc));
+            }
+            let (mut x0, mut run) = (0u32, 0u64);
+            for (x, &c) in row.iter().enumerate() {
+                let c = c as u64;
+                if c > cap {
+                    return Err(c);
+                }
+                if run + c > cap {
+                    tiles.push(PlannedTile {
+                        rect: TileRect {
+                            x0,
+                            y0: y,
+                            width: x as u32 - x0,
+                            height: 1,
+                        },
+                        fragments: run,
+                    });
+                    x0 = x as u32;
+                    run = 0;
+                }
+                run += c;
+            }
+            tiles.push(PlannedTile {
+                rect: TileRect {
+                    x0,
+                    y0: y,
+                    width: width - x0,
+                    height: 1,
+                },
+                fragments: run,
+            });
+            y0 = y + 1;
+            acc = 0;
+            continue;
+        }
+        if acc + s > cap {
+            tiles.push(band(y0, y, acc));
+            y0 = y;
+            acc = 0;
+        }
+        acc += s;
+    }
+    if height > y0 {
+        tiles.push(band(y0, height, acc));
+    }
+    Ok(tiles)
+}
+
+/// Runs the A-buffer after the opaque pass.
+pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, RenderStats)> {
+    let n = ctx.pixels();
+    let (w, h) = (ctx.width, ctx.height);
+    let p = &ctx.r.pipelines;
+    let range = ctx.data.translucent.clone();
+    let out = ctx.storage("oit pixels", n as u64 * 16);
+    let dummy = ctx.dummy_target();
+
+    // 1. Count.
+    let counts_buf = ctx.storage("oit counts", n as u64 * 4);
+    {
+        let group = Group1 {
+            counts: Some(&counts_buf),
+            ..Default::default()
+        }
+        .build(ctx, opaque);
+        let mut enc = ctx.encoder();
+        draw_pass(
+            ctx,
+            &mut enc,
+            "oit abuffer count",
+            &dummy,
+            &p.abuffer_count,
+            &group,
+            range.clone(),
+            None,
+        );
+        ctx.submit(enc);
+    }
+    let counts = ctx.r.read_u32(&counts_buf, n)?;
+    drop(counts_buf);
+    let total: u64 = counts.iter().map(|&c| c as u64).sum();
+    let deepest = counts.iter().copied().max().unwrap_or(0);
+
+    // 2. Plan tiles.
+    let per_pixel = BYTES_PER_PIXEL * n as u64;
+    let cap_bytes = ctx
+        .r
+        .fragment_buffer_limit
+        .min(ctx.max_memory.saturating_sub(per_pixel));
+    let cap = cap_bytes / BYTES_PER_FRAGMENT;
+    let tiles = plan_tiles(&counts, w, h, cap).map_err(|c| Error::OutOfMemory {
+        what: "the A-buffer fragments of one pixel".into(),
+        needed: c * BYTES_PER_FRAGMENT + per_pixel,
+        budget: ctx.max_memory.min(ctx.r.fragment_buffer_limit + per_pixel),
+    })?;
+    let largest = tiles.iter().map(|t| t.fragments).max().unwrap_or(0);
+    let fragments = ctx.storage("oit fragments", largest.max(1) * BYTES_PER_FRAGMENT);
+
+    // 3. Store and resolve each tile.
+    for t in &tiles {
+        let r = t.rect;
+        if r.width == 0 || r.height == 0 {
+            continue;
+        }
+        let tn = (r.width * r.height) as usize;
+        let mut offsets = Vec::with_capacity(tn + 1);
+        let mut sum = 0u32;
+        offsets.push(0u32);
+        for y in r.y0..r.y0 + r.height {
+            for x in r.x0..r.x0 + r.width {
+                sum += counts[(y * w + x) as usize];
+                offsets.push(sum);
+            }
+        }
+        let offsets_buf = ctx.init(
+            "oit offsets",
+            bytemuck::cast_slice(&offsets),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let cursor = ctx.storage("oit cursor", tn as u64 * 4);
+        let tile = ctx.tile(r);
+        let group = Group1 {
+            tile: Some(&tile),
+            counts: Some(&cursor),
+            offsets: Some(&offsets_buf),
+            fragments: Some(&fragments),
+            out_pixels: Some(&out),
+            ..Default::default()
+        }
+        .build(ctx, opaque);
+        let mut enc = ctx.encoder();
+        if t.fragments > 0 {
+            draw_pass(
+                ctx,
+                &mut enc,
+                "oit abuffer store",
+                &dummy,
+                &p.abuffer_store,
+                &group,
+                range.clone(),
+                Some((r.x0, r.y0, r.width, r.height)),
+            );
+        }
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("oit abuffer resolve"),
+                timestamp_writes: ctx.timer.compute(),
+            });
+            pass.set_pipeline(&p.abuffer_resolve);
+            pass.set_bind_group(0, &ctx.scene_group, &[]);
+            pass.set_bind_group(1, &group, &[]);
+            let (gx, gy) = ctx.groups(tn as u32);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        ctx.submit(enc);
+    }
+    let pixels = ctx.r.read_pixels(&out, n)?;
+    let stats = RenderStats {
+        fragments: total,
+        peak_bytes: largest * BYTES_PER_FRAGMENT + per_pixel,
+        layers: deepest,
+        ..Default::default()
+    };
+    Ok((pixels, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiles_cover_the_frame_and_respect_the_cap() {
+        let (w, h) = (7u32, 5u32);
+        let counts: Vec<u32> = (0..w * h).map(|i| (i * 7 + 3) % 5).collect();
+        for cap in [4u64, 5, 9, 30, 1000] {
+            let tiles = plan_tiles(&counts, w, h, cap).unwrap();
+            let mut covered = vec![0u32; (w * h) as usize];
+            for t in &tiles {
+                assert!(t.fragments <= cap);
+                let mut n = 0;
+                for y in t.rect.y0..t.rect.y0 + t.rect.height {
+                    for x in t.rect.x0..t.rect.x0 + t.rect.width {
+                        covered[(y * w + x) as usize] += 1;
+                        n += counts[(y * w + x) as usize] as u64;
+                    }
+                }
+                assert_eq!(n, t.fragments);
+            }
+            assert!(covered.iter().all(|&c| c == 1), "cap {cap}: {covered:?}");
+        }
+        assert_eq!(plan_tiles(&counts, w, h, 3), Err(4));
+    }
+}

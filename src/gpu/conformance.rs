@@ -1,0 +1,127 @@
+//! WGSL shading conformance: runs the shader functions (`shaders/*.wgsl`)
+//! in a compute pass over a table of [`ConformanceCase`]s, so that tests can
+//! compare them with the Rust functions in `shading/`. Not used by renders;
+//! the pipeline is built on each call.
+
+use super::layout::ConformanceCase;
+use super::pipelines::module_source;
+use super::GpuRenderer;
+use crate::error::{Error, Result};
+use wgpu::util::DeviceExt;
+
+/// The operations a [`ConformanceCase`] can name (`op`), with the WGSL call.
+pub mod op {
+    /// `expm1(a.x)`.
+    pub const EXPM1: u32 = 0;
+    /// `exact_opacity(a.x)`.
+    pub const EXACT_OPACITY: u32 = 1;
+    /// `linear_opacity(a.x)`.
+    pub const LINEAR_OPACITY: u32 = 2;
+    /// `transmittance(a.x)`.
+    pub const TRANSMITTANCE: u32 = 3;
+    /// `exact_opacity(alpha_optical_depth(a.x))`.
+    pub const ALPHA_ROUND_TRIP: u32 = 4;
+    /// `brdf(model, params = a, spec_color = b; n = z, t = x, b = y, l = c, v = d)`:
+    /// diffuse in `r0`, specular in `r1`.
+    pub const BRDF: u32 = 5;
+    /// `beckmann(a.x, a.y)`, `geometric_attenuation(a.x, a.z, a.w, b.x)`,
+    /// `ashikhmin_exponent(b.y, b.z, b.w, c.x)` in `r0.xyz`;
+    /// `fresnel_schlick(d.xyz, d.w)` in `r1`.
+    pub const TERMS: u32 = 6;
+    /// `orthonormal_tangent(a.xyz)` in `r0`; `phong_normal(b.xyz, x, y, c.xyz, z)` in `r1`.
+    pub const FRAMES: u32 = 7;
+    /// `log1p(a.x)`.
+    pub const LOG1P: u32 = 8;
+}
+
+/// Runs `cases`; returns `(r0, r1)` per case.
+pub fn run(r: &GpuRenderer, cases: &[ConformanceCase]) -> Result<Vec<([f32; 4], [f32; 4])>> {
+    if cases.is_empty() {
+        return Ok(Vec::new());
+    }
+    let d = &r.device;
+    let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+    let src = module_source(false) + include_str!("shaders/conformance.wgsl");
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("oit conformance"),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let empty = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: None,
+        entries: &[],
+    });
+    let bgl = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: None,
+        entries: &[storage(0, true), storage(1, false)],
+    });
+    let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: None,
+        bind_group_layouts: &[Some(&empty), Some(&empty), Some(&bgl)],
+        immediate_size: 0,
+    });
+    let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("oit conformance"),
+        layout: Some(&layout),
+        module: &module,
+        entry_point: Some("cs_conformance"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let input = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("oit conformance cases"),
+        contents: bytemuck::cast_slice(cases),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let out_size = cases.len() as u64 * 32;
+    let output = d.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("oit conformance results"),
+        size: out_size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let empty_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &empty,
+        entries: &[],
+    });
+    let group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &bgl,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: output.as_entire_binding(),
+            },
+        ],
+    });
+    let mut enc = d.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &empty_group, &[]);
+        pass.set_bind_group(1, &empty_group, &[]);
+        pass.set_bind_group(2, &group, &[]);
+        pass.dispatch_workgroups((cases.len() as u32).div_ceil(64), 1, 1);
+    }
+    r.queue.submit([enc.finish()]);
+    let bytes = r.read_buffer(&output, out_size)?;
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(Error::Gpu(format!("conformance kernel: {e}")));
+    }
+    let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&bytes);
+    Ok(v.chunks_exact(2).map(|p| (p[0], p[1])).collect())
+}

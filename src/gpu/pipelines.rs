@@ -1,0 +1,368 @@
+//! The shader module and every pipeline of the back end, compiled once per
+//! [`GpuRenderer`](super::GpuRenderer) and reused by every frame.
+//!
+//! The WGSL files under `shaders/` are concatenated into one module (WGSL
+//! allows declarations in any order); where the device has dual-source
+//! blending the module starts with `enable dual_source_blending;` and gains
+//! `painter_dual.wgsl`.
+//!
+//! Bind groups: group 0 holds the scene, group 1 the compositing state
+//! (see `shaders/layout.wgsl`), group 2 the painters' targets for their
+//! finishing pass. Passes whose fragment shader writes storage buffers draw
+//! into a dummy target with an empty write mask (DESIGN.md's lavapipe
+//! pitfall: without it llvmpipe drops earlier draws' side effects).
+
+use wgpu::*;
+
+/// The WGSL sources, in concatenation order.
+pub const SOURCES: [&str; 12] = [
+    include_str!("shaders/layout.wgsl"),
+    include_str!("shaders/interpolate.wgsl"),
+    include_str!("shaders/opacity.wgsl"),
+    include_str!("shaders/illumination.wgsl"),
+    include_str!("shaders/texture.wgsl"),
+    include_str!("shaders/composite.wgsl"),
+    include_str!("shaders/vertex.wgsl"),
+    include_str!("shaders/shade.wgsl"),
+    include_str!("shaders/opaque.wgsl"),
+    include_str!("shaders/abuffer.wgsl"),
+    include_str!("shaders/peel.wgsl"),
+    include_str!("shaders/painter.wgsl"),
+];
+
+/// The dual-source painter entry point.
+pub const DUAL_SOURCE: &str = include_str!("shaders/painter_dual.wgsl");
+
+/// The full module's source.
+pub fn module_source(dual_source: bool) -> String {
+    let mut s = String::new();
+    if dual_source {
+        s.push_str("enable dual_source_blending;\n");
+    }
+    for part in SOURCES {
+        s.push_str(part);
+        s.push('\n');
+    }
+    if dual_source {
+        s.push_str(DUAL_SOURCE);
+    }
+    s
+}
+
+/// Format of the dummy target of storage-writing passes.
+pub const DUMMY_FORMAT: TextureFormat = TextureFormat::R8Unorm;
+/// Format of the opaque pass's colour and the painters' targets.
+pub const COLOR_FORMAT: TextureFormat = TextureFormat::Rgba32Float;
+/// Format of the opaque pass's (depth bits, primitive id) key target.
+pub const KEY_FORMAT: TextureFormat = TextureFormat::Rg32Uint;
+/// Depth format of the opaque pass.
+pub const DEPTH_FORMAT: TextureFormat = TextureFormat::Depth32Float;
+
+/// Group-1 bindings that are storage buffers, and whether read-only.
+pub const GROUP1_STORAGE: [(u32, bool); 8] = [
+    (3, false),
+    (4, true),
+    (5, false),
+    (6, false),
+    (7, false),
+    (8, false),
+    (9, false),
+    (10, false),
+];
+
+/// Bind group layouts and pipelines.
+pub struct Pipelines {
+    /// Scene.
+    pub group0: BindGroupLayout,
+    /// Compositing state.
+    pub group1: BindGroupLayout,
+    /// Painter targets.
+    pub group2: BindGroupLayout,
+    /// Opaque pass (colour, key, depth).
+    pub opaque: RenderPipeline,
+    /// Opaque fragment counter.
+    pub opaque_count: RenderPipeline,
+    /// A-buffer counting pass.
+    pub abuffer_count: RenderPipeline,
+    /// A-buffer store pass.
+    pub abuffer_store: RenderPipeline,
+    /// A-buffer resolve.
+    pub abuffer_resolve: ComputePipeline,
+    /// Peel state initialisation.
+    pub peel_init: ComputePipeline,
+    /// Peel per-layer reset.
+    pub peel_reset: ComputePipeline,
+    /// Peel nearest depth.
+    pub peel_depth: RenderPipeline,
+    /// Peel nearest primitive at that depth.
+    pub peel_prim: RenderPipeline,
+    /// Peel composite.
+    pub peel_composite: RenderPipeline,
+    /// Peel final pixels.
+    pub peel_finish: ComputePipeline,
+    /// Painter colour with scalar opacity.
+    pub painter_color: RenderPipeline,
+    /// Painter colour with per-channel opacity (dual-source blending), where supported.
+    pub painter_dual: Option<RenderPipeline>,
+    /// Painter transmittance.
+    pub painter_trans: RenderPipeline,
+    /// Painter final pixels.
+    pub painter_finish: ComputePipeline,
+}
+
+fn storage(binding: u32, read_only: bool, visibility: ShaderStages) -> BindGroupLayoutEntry {
+    BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: BindingType::Buffer {
+            ty: BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn uniform(binding: u32, visibility: ShaderStages) -> BindGroupLayoutEntry {
+    BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: BindingType::Buffer {
+            ty: BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn texture(
+    binding: u32,
+    sample_type: TextureSampleType,
+    visibility: ShaderStages,
+) -> BindGroupLayoutEntry {
+    BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: BindingType::Texture {
+            sample_type,
+            view_dimension: TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+const BLEND_KEEP_ALPHA: BlendComponent = BlendComponent {
+    src_factor: BlendFactor::Zero,
+    dst_factor: BlendFactor::One,
+    operation: BlendOperation::Add,
+};
+
+impl Pipelines {
+    /// Compiles the module and builds every pipeline.
+    pub fn new(device: &Device, dual_source: bool) -> Pipelines {
+        let all = ShaderStages::VERTEX | ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
+        let fc = ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
+        let group0 = device.create_bind_group_layout(&BindGroupLayoutDescriptor {
+            label: Some("oit scene"),
+            entries: &[
+                uniform(0, all),
+                storage(1, true, all),
+                storage(2, true, all),
+                storage(3, true, all),
+                storage(4, true, all),
+                storage(5, true, all),
+                storage(6, true, all),
+                storage(7, true, all),
+            ],
+        });
+        let mut e1 = vec![
+            texture(0, TextureSampleType::Float { filterable: false }, fc),
+            texture(1, TextureSampleType::Uint, fc),
+            uniform(2, fc),
+        ];
+        e1.extend(GROUP1_STORAGE.iter().map(|&(b, ro)| storage(b, ro, fc)));
+        let group1 = device.create_bind_group_layout(&BindGroupLayoutDescriptor {
+            label: Some("oit compositing"),
+            entries: &e1,
+        });
+        let group2 = device.create_bind_group_layout(&BindGroupLayoutDescriptor {
+            label: Some("oit painter targets"),
+            entries: &[
+                texture(
+                    0,
+                    TextureSampleType::Float { filterable: false },
+                    ShaderStages::COMPUTE,
+                ),
+                texture(
+                    1,
+                    TextureSampleType::Float { filterable: false },
+                    ShaderStages::COMPUTE,
+                ),
+            ],
+        });
+        let module = device.create_shader_module(ShaderModuleDescriptor {
+            label: Some("oit"),
+            source: ShaderSource::Wgsl(module_source(dual_source).into()),
+        });
+        let layout = |groups: &[&BindGroupLayout]| {
+            let groups: Vec<Option<&BindGroupLayout>> = groups.iter().map(|g| Some(*g)).collect();
+            device.create_pipeline_layout(&PipelineLayoutDescriptor {
+                label: None,
+                bind_group_layouts: &groups,
+                immediate_size: 0,
+            })
+        };
+        let l0 = layout(&[&group0]);
+        let l01 = layout(&[&group0, &group1]);
+        let l012 = layout(&[&group0, &group1, &group2]);
+        let render = |label: &str,
+                      layout: &PipelineLayout,
+                      fs: &str,
+                      targets: &[Option<ColorTargetState>],
+                      depth: Option<DepthStencilState>| {
+            device.create_render_pipeline(&RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: PrimitiveState {
+                    topology: PrimitiveTopology::TriangleList,
+                    strip_index_format: None,
+                    front_face: FrontFace::Ccw,
+                    // Culling is per material, in the fragment shader (`culled`).
+                    cull_mode: None,
+                    unclipped_depth: false,
+                    polygon_mode: PolygonMode::Fill,
+                    conservative: false,
+                },
+                depth_stencil: depth,
+                multisample: MultisampleState::default(),
+                fragment: Some(FragmentState {
+                    module: &module,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let compute = |label: &str, layout: &PipelineLayout, cs: &str| {
+            device.create_compute_pipeline(&ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                module: &module,
+                entry_point: Some(cs),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let dummy = [Some(ColorTargetState {
+            format: DUMMY_FORMAT,
+            blend: None,
+            write_mask: ColorWrites::empty(),
+        })];
+        let opaque = render(
+            "oit opaque",
+            &l0,
+            "fs_opaque",
+            &[
+                Some(ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend: None,
+                    write_mask: ColorWrites::ALL,
+                }),
+                Some(ColorTargetState {
+                    format: KEY_FORMAT,
+                    blend: None,
+                    write_mask: ColorWrites::ALL,
+                }),
+            ],
+            Some(DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                // Less, drawn in primitive order: the lower primitive id wins ties.
+                depth_compare: Some(CompareFunction::Less),
+                stencil: StencilState::default(),
+                bias: DepthBiasState::default(),
+            }),
+        );
+        let blended = |color: BlendComponent| {
+            [Some(ColorTargetState {
+                format: COLOR_FORMAT,
+                blend: Some(BlendState {
+                    color,
+                    alpha: BLEND_KEEP_ALPHA,
+                }),
+                write_mask: ColorWrites::ALL,
+            })]
+        };
+        let over_alpha = BlendComponent {
+            src_factor: BlendFactor::One,
+            dst_factor: BlendFactor::OneMinusSrcAlpha,
+            operation: BlendOperation::Add,
+        };
+        let over_dual = BlendComponent {
+            src_factor: BlendFactor::One,
+            dst_factor: BlendFactor::OneMinusSrc1,
+            operation: BlendOperation::Add,
+        };
+        let trans = BlendComponent {
+            src_factor: BlendFactor::Zero,
+            dst_factor: BlendFactor::OneMinusSrc,
+            operation: BlendOperation::Add,
+        };
+        Pipelines {
+            opaque,
+            opaque_count: render("oit opaque count", &l01, "fs_opaque_count", &dummy, None),
+            abuffer_count: render("oit abuffer count", &l01, "fs_abuffer_count", &dummy, None),
+            abuffer_store: render("oit abuffer store", &l01, "fs_abuffer_store", &dummy, None),
+            abuffer_resolve: compute("oit abuffer resolve", &l01, "cs_abuffer_resolve"),
+            peel_init: compute("oit peel init", &l01, "cs_peel_init"),
+            peel_reset: compute("oit peel reset", &l01, "cs_peel_reset"),
+            peel_depth: render("oit peel depth", &l01, "fs_peel_depth", &dummy, None),
+            peel_prim: render("oit peel prim", &l01, "fs_peel_prim", &dummy, None),
+            peel_composite: render(
+                "oit peel composite",
+                &l01,
+                "fs_peel_composite",
+                &dummy,
+                None,
+            ),
+            peel_finish: compute("oit peel finish", &l01, "cs_peel_finish"),
+            painter_color: render(
+                "oit painter colour",
+                &l01,
+                "fs_painter_color",
+                &blended(over_alpha),
+                None,
+            ),
+            painter_dual: dual_source.then(|| {
+                render(
+                    "oit painter dual",
+                    &l01,
+                    "fs_painter_dual",
+                    &blended(over_dual),
+                    None,
+                )
+            }),
+            painter_trans: render(
+                "oit painter transmittance",
+                &l01,
+                "fs_painter_transmittance",
+                &blended(trans),
+                None,
+            ),
+            painter_finish: compute("oit painter finish", &l012, "cs_painter_finish"),
+            group0,
+            group1,
+            group2,
+        }
+    }
+}
