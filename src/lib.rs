@@ -29,8 +29,14 @@ pub mod gpu;
 pub mod options;
 pub mod scene;
 pub mod shading;
+pub mod stability;
 
 pub use error::{Error, Result};
+
+/// The README's code blocks run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
 pub use fragment::Fragment;
 pub use frame::{Frame, RenderStats, Timing};
 pub use options::{Backend, RenderOptions, Strategy};

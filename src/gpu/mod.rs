@@ -11,7 +11,7 @@
 //! 1. Same answer as the CPU: the fragment stage is a function-by-function
 //!    port of `shading/`; fragments are keyed on (depth bits, primitive id)
 //!    (the CPU's screen-triangle index orders the same way); the A-buffer
-//!    and peeling composite with the same fused `under`.
+//!    and peeling composite with the same `under`.
 //! 2. Nothing is dropped silently: the A-buffer counts before it stores and
 //!    renders in screen tiles when one buffer cannot hold the frame.
 //! 3. A strategy or feature the device lacks is `Err(Unsupported)`, never a
@@ -40,6 +40,12 @@ use setup::SceneData;
 use std::sync::Arc;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
+
+/// Largest A-buffer fragment buffer whatever the device says: 1 GiB. lavapipe
+/// reports a larger storage-binding limit, but offsets past 2 GiB came back
+/// wrong (a 4096-layer frame at 128x128, 2 GiB of fragments, resolved to
+/// garbage); larger frames are tiled instead.
+pub const MAX_FRAGMENT_BUFFER: u64 = 1 << 30;
 
 /// The GPU renderer: a wgpu device and the back end's compiled pipelines.
 /// Keep one across frames: creating it compiles the shaders.
@@ -138,7 +144,10 @@ impl GpuRenderer {
             let l = self.device.limits();
             l.max_storage_buffer_binding_size.min(l.max_buffer_size)
         };
-        self.fragment_buffer_limit = bytes.clamp(layout::BYTES_PER_FRAGMENT, device_limit);
+        self.fragment_buffer_limit = bytes.clamp(
+            layout::BYTES_PER_FRAGMENT,
+            device_limit.min(MAX_FRAGMENT_BUFFER),
+        );
     }
 
     /// Renders `scene` with `opts` (the back end field is not consulted).
@@ -174,6 +183,7 @@ impl GpuRenderer {
                 gpu_ms,
             },
             stats,
+            auto: None,
         })
     }
 
@@ -207,6 +217,12 @@ impl GpuRenderer {
             Strategy::ABuffer => abuffer::run(&ctx, &opaque)?,
             Strategy::Peel { max_layers } => peel::run(&ctx, &opaque, max_layers)?,
             Strategy::PainterObject | Strategy::PainterTriangle => painter::run(&ctx, &opaque)?,
+            other => {
+                return Err(Error::Unsupported {
+                    backend: "gpu",
+                    what: format!("the {other} strategy (not built on the GPU yet)"),
+                });
+            }
         };
         stats.opaque_fragments = opaque_fragments;
         let gpu_ms = ctx.timer.finish(self)?;

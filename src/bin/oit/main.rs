@@ -1,1 +1,286 @@
-fn main() {}
+//! The `oit` command line: argument parsing, progress and files only; every
+//! algorithm lives in the library.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use oit::scene::{presets, ShadingMode};
+use oit::{Backend, OpacityModel, RenderOptions, Scene, Strategy};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "oit",
+    version,
+    about = "Order-independent transparency: render, compare and measure compositing strategies"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene with one strategy to a PNG (sRGB) or EXR (linear) file.
+    Render(RenderArgs),
+    /// List the built-in scenes and their parameters.
+    Scenes,
+    /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
+    Stability(StabilityArgs),
+    /// Report what a scene and view need: primitive counts, depth complexity,
+    /// shading in use, whether painter's order is exact, each strategy's cost.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(clap::Args)]
+struct StabilityArgs {
+    /// Back ends, comma separated.
+    #[arg(long, default_value = "cpu", value_delimiter = ',')]
+    backends: Vec<Backend>,
+    /// Image size WxH (every case is uniform: small is enough).
+    #[arg(long, default_value = "8x8", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Directory for stability.json.
+    #[arg(long)]
+    out_dir: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct AnalyzeArgs {
+    /// A built-in scene or a .gltf/.glb file.
+    #[arg(long)]
+    scene: String,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Make every material translucent with this opacity.
+    #[arg(long)]
+    force_alpha: Option<f32>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A built-in scene (`oit scenes`), with optional parameters (`spheres:count=512`), or a .gltf/.glb file.
+    #[arg(long)]
+    scene: String,
+    /// Back end: cpu, gpu or auto.
+    #[arg(long, default_value = "cpu")]
+    backend: Backend,
+    /// Compositing strategy: abuffer, painter-object, painter-triangle, peel, peel:K.
+    #[arg(long, default_value = "abuffer")]
+    strategy: Strategy,
+    /// Opacity model: exact or linear.
+    #[arg(long, default_value = "exact")]
+    opacity: OpacityModel,
+    /// Override every material's shading mode: flat, gouraud or phong.
+    #[arg(long)]
+    shading: Option<ShadingMode>,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Make every material translucent with this opacity.
+    #[arg(long)]
+    force_alpha: Option<f32>,
+    /// Output file (.png or .exr).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    oit::options::parse_size(s).map_err(|e| e.to_string())
+}
+
+/// Loads a preset or a glTF file.
+pub fn load_scene(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
+    let path = Path::new(spec);
+    let is_file = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+        || path.is_file();
+    let mut scene = if is_file {
+        oit::scene::gltf::load(path)?
+    } else {
+        presets::build(spec)?
+    };
+    if let Some(a) = force_alpha {
+        scene.force_alpha(a)?;
+    }
+    Ok(scene)
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    let scene = load_scene(&a.scene, a.force_alpha)?;
+    let opts = RenderOptions {
+        backend: a.backend,
+        strategy: a.strategy,
+        opacity: a.opacity,
+        shading: a.shading,
+        width: a.size.0,
+        height: a.size.1,
+        ..RenderOptions::default()
+    };
+    let frame = oit::render(&scene, &opts)?;
+    frame
+        .save(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    let s = &frame.stats;
+    println!(
+        "{}: {} {} {} {}x{} in {:.1} ms; {} translucent fragments ({} opaque), {} layers, {} bytes of compositing storage{} -> {}",
+        scene.name,
+        opts.backend.name(),
+        opts.strategy,
+        opts.opacity.name(),
+        opts.width,
+        opts.height,
+        frame.timing.wall_ms,
+        s.fragments,
+        s.opaque_fragments,
+        s.layers,
+        s.peak_bytes,
+        if s.left_out > 0 { format!(", {} fragments left out", s.left_out) } else { String::new() },
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// A progress bar on a terminal, hidden otherwise.
+fn progress_bar(len: u64) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
+            .expect("static template"),
+    );
+    pb
+}
+
+fn stability(a: StabilityArgs) -> Result<()> {
+    use oit::stability;
+    std::fs::create_dir_all(&a.out_dir)
+        .with_context(|| format!("creating {}", a.out_dir.display()))?;
+    let total = stability::CASES.len() * a.backends.len() * stability::STRATEGIES.len() * 2;
+    let pb = progress_bar(total as u64);
+    let rows = stability::run_suite(&a.backends, a.size, |m| {
+        pb.set_message(m.to_string());
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
+    let path = a.out_dir.join("stability.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!(
+        "{:<28} {:<24} {:<4} {:<7} {:>12} {:>10} {:>9}",
+        "case", "strategy", "back", "opacity", "max abs err", "non-finite", "time ms"
+    );
+    let mut bad = 0;
+    for r in &rows {
+        let err = r
+            .max_abs_error
+            .map_or("-".to_string(), |e| format!("{e:.3e}"));
+        let note = r
+            .error
+            .as_deref()
+            .map(|e| format!("  ({e})"))
+            .unwrap_or_default();
+        println!(
+            "{:<28} {:<24} {:<4} {:<7} {:>12} {:>10} {:>9.2}{note}",
+            r.case, r.strategy, r.backend, r.opacity, err, r.non_finite, r.time_ms
+        );
+        bad += (r.non_finite + r.negative + r.above_one_alpha > 0) as usize;
+    }
+    println!(
+        "{} runs, {bad} with non-finite, negative or out-of-range values -> {}",
+        rows.len(),
+        path.display()
+    );
+    if bad > 0 {
+        anyhow::bail!("{bad} runs produced non-finite, negative or out-of-range values");
+    }
+    Ok(())
+}
+
+fn analyze(a: AnalyzeArgs) -> Result<()> {
+    let scene = load_scene(&a.scene, a.force_alpha)?;
+    let opts = RenderOptions {
+        width: a.size.0,
+        height: a.size.1,
+        ..RenderOptions::default()
+    };
+    let an = oit::scene::analysis::analyze(&scene, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&an)?);
+        return Ok(());
+    }
+    let p = &an.primitives;
+    let d = &an.depth_complexity;
+    println!("{} at {}x{}", an.scene, an.width, an.height);
+    println!(
+        "primitives: {} opaque, {} masked, {} blended",
+        p.opaque, p.masked, p.blended
+    );
+    println!("translucent fragments: {}", an.fragments);
+    println!(
+        "depth complexity: max {}, mean {:.2}, p99 {}",
+        d.max, d.mean, d.p99
+    );
+    let hist: Vec<String> = d
+        .histogram
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v > 0)
+        .map(|(k, v)| format!("{k}:{v}"))
+        .collect();
+    println!("histogram (layers:pixels): {}", hist.join(" "));
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    println!(
+        "shading modes: {}; illumination: {}; unlit: {}; tangents needed: {}",
+        list(&an.shading_modes),
+        list(&an.illumination_models),
+        an.unlit,
+        an.needs_tangents
+    );
+    println!(
+        "painter-object exact: {} ({})",
+        an.painter_object.exact, an.painter_object.reason
+    );
+    println!(
+        "painter-triangle exact: {} ({})",
+        an.painter_triangle.exact, an.painter_triangle.reason
+    );
+    for c in &an.costs {
+        println!(
+            "  {:<18} {:>12} bytes  {} passes",
+            c.strategy, c.cpu_bytes, c.passes
+        );
+    }
+    let choice = oit::scene::analysis::choose(&an, oit::Backend::Cpu);
+    println!("auto (cpu) would run {}: {}", choice.chosen, choice.explain);
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Render(a) => render(a),
+        Command::Analyze(a) => analyze(a),
+        Command::Stability(a) => stability(a),
+        Command::Scenes => {
+            for p in presets::PRESETS {
+                let params: Vec<String> =
+                    p.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+                println!("{:<10} {}  [{}]", p.name, p.description, params.join(","));
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,6 +1,7 @@
 // composite.wgsl: mirrors src/composite/operators.rs: the over and under
 // operators on premultiplied colour with per-channel opacity, one line each,
-// with the same fused multiply-adds as the Rust `mul_add`s.
+// written as the same plain multiply-adds (the shader compiler may fuse
+// them; rustc does not: a last-bit difference the tests allow for).
 
 struct Accum {
     color: vec3<f32>,
@@ -16,16 +17,16 @@ fn accum_is_opaque(a: Accum) -> bool {
 }
 
 fn under(acc: Accum, f: Fragment) -> Accum {
-    return Accum(fma(acc.transmittance, f.color, acc.color), acc.transmittance * (vec3<f32>(1.0) - f.opacity));
+    return Accum(acc.transmittance * f.color + acc.color, acc.transmittance * (vec3<f32>(1.0) - f.opacity));
 }
 
 fn over(f: Fragment, dst: Accum) -> Accum {
     let t = vec3<f32>(1.0) - f.opacity;
-    return Accum(fma(t, dst.color, f.color), t * dst.transmittance);
+    return Accum(t * dst.color + f.color, t * dst.transmittance);
 }
 
 fn finish(acc: Accum, base: vec4<f32>) -> vec4<f32> {
-    let c = fma(acc.transmittance, base.xyz, acc.color);
+    let c = acc.transmittance * base.xyz + acc.color;
     let t = (acc.transmittance.x + acc.transmittance.y + acc.transmittance.z) / 3.0;
     return vec4<f32>(c, 1.0 - t * (1.0 - base.w));
 }
