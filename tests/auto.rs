@@ -131,3 +131,54 @@ fn flat_shading_lights_once_per_triangle_and_unlit_not_at_all() {
         .flatten()
         .all(|t| matches!(t.lighting, Lighting::None)));
 }
+
+/// On the GPU too, auto picks by the GPU's cost model and matches the A-buffer.
+#[cfg(feature = "gpu")]
+#[test]
+fn gpu_auto_matches_gpu_abuffer() {
+    let g = match oit::gpu::GpuRenderer::new() {
+        Ok(g) => g,
+        Err(e) if std::env::var("OIT_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("OIT_REQUIRE_GPU=1 but {e}")
+        }
+        Err(e) => return eprintln!("skipping: {e}"),
+    };
+    for spec in ["stack", "cyclic", "spheres:count=8,segments=8"] {
+        let s = presets::build(spec).unwrap();
+        let o = |strategy| RenderOptions {
+            strategy,
+            backend: oit::Backend::Gpu,
+            width: 64,
+            height: 64,
+            ..RenderOptions::default()
+        };
+        let a = g.render(&s, &o(Strategy::ABuffer)).unwrap();
+        let f = g.render(&s, &o(Strategy::Auto)).unwrap();
+        // Painters round differently from the A-buffer (over vs under): 1e-5.
+        assert!(
+            max_diff(&a, &f) <= 1e-5,
+            "{spec}: {:?} {}",
+            f.auto,
+            max_diff(&a, &f)
+        );
+    }
+    let mut s = presets::build("shading:segments=8").unwrap();
+    for m in &mut s.materials {
+        m.alpha_mode = AlphaMode::Opaque;
+    }
+    let f = g
+        .render(
+            &s,
+            &RenderOptions {
+                strategy: Strategy::Auto,
+                backend: oit::Backend::Gpu,
+                width: 64,
+                height: 64,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
+    assert_eq!(f.auto.unwrap().chosen, Strategy::ZBuffer);
+    assert_eq!(f.stats.fragments, 0);
+    println!("GPU zbuffer peak bytes: {}", f.stats.peak_bytes);
+}

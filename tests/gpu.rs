@@ -1114,7 +1114,10 @@ fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
     let f = g.render(&scene, &o).unwrap();
     let d = diff(&c, &f);
-    println!("AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255", d.rmse, d.bad_pixels);
+    println!(
+        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255",
+        d.rmse, d.bad_pixels
+    );
     assert_eq!(f.count_invalid(), 0);
     assert!(d.rmse <= 1e-2, "{d:?}");
     assert!(d.bad_pixels as f64 <= 0.01 * c.pixels.len() as f64, "{d:?}");

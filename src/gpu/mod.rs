@@ -165,6 +165,36 @@ impl GpuRenderer {
             });
         }
         let start = Instant::now();
+        if opts.strategy == Strategy::Auto {
+            // The analysis runs on the CPU rasterizer (it shades nothing);
+            // the choice uses the GPU's cost model.
+            let choice = if crate::scene::analysis::has_translucent(scene) {
+                crate::scene::analysis::choose(
+                    &crate::scene::analysis::analyze(scene, opts)?,
+                    crate::Backend::Gpu,
+                )
+            } else {
+                crate::scene::analysis::AutoChoice {
+                    chosen: Strategy::ZBuffer,
+                    explain: "the scene has no translucent primitive: a plain z-buffer pass, no compositing storage".into(),
+                }
+            };
+            let frame = self.render(
+                scene,
+                &RenderOptions {
+                    strategy: choice.chosen,
+                    ..opts.clone()
+                },
+            )?;
+            return Ok(Frame {
+                timing: Timing {
+                    wall_ms: start.elapsed().as_secs_f64() * 1e3,
+                    ..frame.timing
+                },
+                auto: Some(choice),
+                ..frame
+            });
+        }
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let result = self.render_frame(scene, opts);
@@ -217,6 +247,19 @@ impl GpuRenderer {
             Strategy::ABuffer => abuffer::run(&ctx, &opaque)?,
             Strategy::Peel { max_layers } => peel::run(&ctx, &opaque, max_layers)?,
             Strategy::PainterObject | Strategy::PainterTriangle => painter::run(&ctx, &opaque)?,
+            Strategy::ZBuffer => {
+                // The A-buffer's counting pass finds the translucent
+                // fragments in view; with none it allocates no list and only
+                // writes the opaque base. With some, refuse: never drop them.
+                let (pixels, stats) = abuffer::run(&ctx, &opaque)?;
+                if stats.fragments > 0 {
+                    return Err(Error::option(
+                        "strategy",
+                        format!("zbuffer cannot composite the {} translucent fragments in view: use abuffer, peel, a painter or auto", stats.fragments),
+                    ));
+                }
+                (pixels, stats)
+            }
             other => {
                 return Err(Error::Unsupported {
                     backend: "gpu",
