@@ -186,15 +186,17 @@ proptest! {
     }
 
     /// 6. On a scene with nothing translucent every strategy gives the same
-    /// image as the plain opaque pass (the A-buffer with no lists), bit for
-    /// bit, with no translucent fragment.
+    /// image as a plain opaque z-buffer render (`zbuffer`), bit for bit,
+    /// with no translucent fragment.
     #[test]
     fn opaque_scene_is_the_same_for_every_strategy(tris in soup(10)) {
         let mut s = soup_scene(&tris);
         for m in &mut s.materials { m.alpha_mode = oit::scene::AlphaMode::Opaque; }
-        let reference = run(&s, Strategy::ABuffer);
-        prop_assert_eq!(reference.stats.fragments, 0);
-        prop_assert_eq!(reference.stats.peak_bytes, zero_list_bytes());
+        let reference = run(&s, Strategy::ZBuffer);
+        prop_assert_eq!(reference.stats.peak_bytes, 0);
+        let a = run(&s, Strategy::ABuffer);
+        prop_assert_eq!(a.stats.fragments, 0);
+        prop_assert_eq!(a.stats.peak_bytes, zero_list_bytes());
         for strategy in Strategy::DEFAULT_SET {
             let f = run(&s, strategy);
             prop_assert!(f.pixels == reference.pixels, "{strategy}");

@@ -40,6 +40,8 @@
 //! | `gpu_time_ms` | float or null | GPU time from timestamp queries; null where there is none |
 //! | `image` | string | file name of the render, in the report's folder |
 //! | `error_image` | string | file name of its error map, in the report's folder |
+//! | `chosen` | string, only for `auto` | the strategy `auto` ran |
+//! | `explain` | string, only for `auto` | why it chose it |
 
 use super::metrics::ErrorStats;
 use super::RunSpec;
@@ -113,6 +115,12 @@ pub struct RunReport {
     pub image: String,
     /// File name of the error map.
     pub error_image: String,
+    /// For `auto`: the strategy it ran.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub chosen: Option<String>,
+    /// For `auto`: why.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub explain: Option<String>,
 }
 
 impl RunReport {
@@ -145,6 +153,8 @@ impl RunReport {
             gpu_time_ms: frame.timing.gpu_ms,
             image,
             error_image,
+            chosen: frame.auto.as_ref().map(|c| c.chosen.label()),
+            explain: frame.auto.as_ref().map(|c| c.explain.clone()),
         }
     }
 }
