@@ -79,6 +79,9 @@ pub enum Error {
         /// The names that exist.
         known: String,
     },
+    /// Drawing a plot failed (the message says what plotters reported).
+    #[error("plot: {0}")]
+    Plot(String),
     /// Writing or decoding an image failed.
     #[error("image {path}: {message}")]
     Image {

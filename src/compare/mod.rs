@@ -21,11 +21,17 @@
 //!    skipped, said through `progress`, and left out of the report; any
 //!    other error ends the comparison.
 //! 3. Labels must give distinct file names, none of them `reference`.
+//!
+//! Error against run time, every strategy and knob timed: [`sweep`]; how
+//! each strategy's cost grows with the work: [`scale`]; their plots: [`plot`].
 
 pub mod errormap;
 pub mod font;
 pub mod metrics;
+pub mod plot;
 pub mod report;
+pub mod scale;
+pub mod sweep;
 
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy};

@@ -180,15 +180,25 @@ pub fn format_table(report: &Report) -> String {
             ]
         })
         .collect();
-    let mut widths = HEADER.map(|h| h.chars().count());
-    for row in &rows {
+    let rows: Vec<Vec<String>> = rows.into_iter().map(Vec::from).collect();
+    aligned(&HEADER, &rows)
+}
+
+/// An aligned text table: the header row, a rule, and the rows; the first
+/// column left-aligned, the others right-aligned, two spaces between
+/// columns, every line of the same width. A row shorter than the header
+/// leaves its last cells empty.
+pub fn aligned(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in rows {
         for (w, cell) in widths.iter_mut().zip(row) {
             *w = (*w).max(cell.chars().count());
         }
     }
-    let line = |cells: [&str; 8]| {
+    let line = |cells: &mut dyn Iterator<Item = &str>| {
         let mut s = String::new();
-        for (i, (cell, w)) in cells.iter().zip(widths).enumerate() {
+        for (i, w) in widths.iter().enumerate() {
+            let cell = cells.next().unwrap_or("");
             if i == 0 {
                 s.push_str(&format!("{cell:<w$}"));
             } else {
@@ -197,12 +207,12 @@ pub fn format_table(report: &Report) -> String {
         }
         s
     };
-    let mut out = line(HEADER);
+    let mut out = line(&mut header.iter().copied());
     out.push('\n');
     out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
     out.push('\n');
-    for row in &rows {
-        out.push_str(&line(std::array::from_fn(|i| row[i].as_str())));
+    for row in rows {
+        out.push_str(&line(&mut row.iter().map(String::as_str)));
         out.push('\n');
     }
     out

@@ -2,6 +2,7 @@
 //! algorithm lives in the library.
 
 mod compare;
+mod sweep;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -29,6 +30,10 @@ enum Command {
     /// Render a scene with several strategies and measure each against the
     /// CPU A-buffer: images, error maps, report.json and a table.
     Compare(compare::Args),
+    /// Time every strategy and cost knob on each back end against its error:
+    /// sweep.json, sweep.csv, an error-against-time plot; or, with --scale,
+    /// how each strategy's time grows with the fragments.
+    Sweep(sweep::Args),
     /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
     Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
@@ -279,6 +284,7 @@ fn main() -> Result<()> {
         Command::Render(a) => render(a),
         Command::Analyze(a) => analyze(a),
         Command::Compare(a) => compare::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Stability(a) => stability(a),
         Command::Scenes => {
             for p in presets::PRESETS {

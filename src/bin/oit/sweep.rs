@@ -1,0 +1,118 @@
+//! `oit sweep`: time every strategy and cost knob on each back end, measure
+//! each against the CPU A-buffer, and write `sweep.json`, `sweep.csv` and
+//! the error-against-time plot (`sweep.svg`, `sweep.png`); with
+//! `--scale PARAM=V1,V2,...`, a scaling study instead (`scale.*`).
+
+use anyhow::{Context, Result};
+use oit::compare::scale::{self, SIZE_PARAM};
+use oit::compare::sweep::{self, Step};
+use oit::{Backend, RenderOptions};
+use std::path::PathBuf;
+
+/// Arguments of `oit sweep`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// A preset (`spheres`, `stack:layers=64`...) or a `.gltf` / `.glb` file
+    /// (files only with `--scale size=...`).
+    #[arg(long)]
+    pub scene: String,
+    /// Back ends, comma separated; one that cannot run is reported as skipped.
+    #[arg(long, default_value = "cpu", value_delimiter = ',')]
+    pub backends: Vec<Backend>,
+    /// Frame size, WxH.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
+    /// Timed renders per run, after one warm-up (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Make every material translucent with this opacity in [0, 1].
+    #[arg(long)]
+    pub force_alpha: Option<f32>,
+    /// Scaling study: vary a preset parameter, or `size` (square frames),
+    /// e.g. `count=8,27,64` for spheres or `layers=4,16,64` for stack.
+    #[arg(long)]
+    pub scale: Option<String>,
+    /// Folder for the files (created if missing).
+    #[arg(long)]
+    pub out_dir: PathBuf,
+}
+
+/// Feeds library progress to a bar.
+fn on_step(pb: &indicatif::ProgressBar) -> impl FnMut(Step<'_>) + '_ {
+    move |s| {
+        pb.set_length(s.total as u64);
+        pb.set_position(s.done as u64);
+        pb.set_message(s.message.to_string());
+    }
+}
+
+/// Runs `oit sweep`.
+pub fn run(args: Args) -> Result<()> {
+    let (width, height) = oit::options::parse_size(&args.size)?;
+    let base = RenderOptions {
+        width,
+        height,
+        ..RenderOptions::default()
+    };
+    // Hidden when stderr is not a terminal (indicatif's stderr target checks).
+    let pb = super::progress_bar(0);
+    if let Some(spec) = &args.scale {
+        let (param, values) = scale::parse_scale(spec)?;
+        let force_alpha = args.force_alpha;
+        let study = scale::run_scale(
+            &args.scene,
+            &param,
+            &values,
+            &base,
+            &args.backends,
+            args.repeat,
+            |s| {
+                super::load_scene(s, force_alpha).map_err(|e| oit::Error::InvalidOption {
+                    option: "scene",
+                    message: format!("{e:#}"),
+                })
+            },
+            on_step(&pb),
+        )
+        .with_context(|| format!("scaling '{}' by {param}", args.scene));
+        pb.finish_and_clear();
+        let study = study?;
+        let files = study.write(&args.out_dir)?;
+        let size_note = if param == SIZE_PARAM {
+            String::new()
+        } else {
+            format!(" at {width}x{height}")
+        };
+        println!(
+            "scene {} scaled by {param}{size_note}, median of {} renders (ms):",
+            args.scene, args.repeat
+        );
+        print!("{}", scale::format_scale_table(&study));
+        for f in files {
+            println!("wrote {}", f.display());
+        }
+        return Ok(());
+    }
+    let scene = super::load_scene(&args.scene, args.force_alpha)?;
+    let result = sweep::run_sweep(
+        &scene,
+        &args.scene,
+        &base,
+        &args.backends,
+        args.repeat,
+        on_step(&pb),
+    )
+    .with_context(|| format!("sweeping strategies on '{}'", args.scene));
+    pb.finish_and_clear();
+    let result = result?;
+    let files = result.write(&args.out_dir)?;
+    println!(
+        "scene {} at {width}x{height}, depth complexity {}, median of {} renders; reference: cpu abuffer exact; * = Pareto front",
+        args.scene, result.depth_complexity, args.repeat
+    );
+    print!("{}", sweep::format_sweep_table(&result));
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
