@@ -2,6 +2,7 @@
 //! algorithm lives in the library.
 
 mod compare;
+mod sweep;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -32,6 +33,10 @@ enum Command {
     /// Measure A-buffer throughput (fragments per second per core) against
     /// the memory bandwidth, in one run.
     Throughput(ThroughputArgs),
+    /// Time every strategy and cost knob on each back end against its error:
+    /// sweep.json, sweep.csv, an error-against-time plot; or, with --scale,
+    /// how each strategy's time grows with the fragments.
+    Sweep(sweep::Args),
     /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
     Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
@@ -321,6 +326,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render(a) => render(a),
         Command::Analyze(a) => analyze(a),
         Command::Compare(a) => compare::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Stability(a) => stability(a),
         Command::Throughput(a) => {
             let scene = load_scene(&a.scene, None)?;
