@@ -295,13 +295,31 @@ impl SetupCtx<'_> {
         if poly.len() < 3 {
             return (None, Vec::new());
         }
+        // Clipping bounds `|x|, |y| <= G w` and `w >= znear` exactly, but not
+        // in f32: a vertex interpolated onto the near plane can round to a
+        // subnormal, zero or negative `w` (a `znear` near 1e-38, or
+        // cancellation in a triangle that crosses the camera plane with
+        // coordinates some 1e7 times `znear`), whose `1 / w` is infinite or
+        // meaningless and whose NDC is far outside the band, which overflowed
+        // the rasterizer's i64 edge functions (found by fuzzing). f32 cannot
+        // place such a vertex, so the triangle is dropped (a loss of coverage
+        // confined to those cases). Otherwise NDC is clamped to the band,
+        // which moves only vertices that rounding put outside it, all off
+        // screen, so it changes no coverage.
+        if poly
+            .iter()
+            .any(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
+        {
+            return (None, Vec::new());
+        }
         let (w, h) = (self.width as f32, self.height as f32);
         // Viewport transform: NDC y up to framebuffer y down, pixel units.
         let screen: Vec<(i64, i64, f32, f32)> = poly
             .iter()
             .map(|v| {
                 let iw = 1.0 / v.p.w;
-                let (nx, ny, nz) = (v.p.x * iw, v.p.y * iw, v.p.z * iw);
+                let band = |c: f32| (c * iw).clamp(-GUARD, GUARD);
+                let (nx, ny, nz) = (band(v.p.x), band(v.p.y), v.p.z * iw);
                 (
                     snap((nx + 1.0) * 0.5 * w),
                     snap((1.0 - ny) * 0.5 * h),
@@ -376,7 +394,14 @@ impl SetupCtx<'_> {
                     ))
                 }
                 ShadingMode::Gouraud => Lighting::Gouraud(std::array::from_fn(|k| {
-                    let n = mesh.normals[idx[k] as usize] * sign;
+                    // Renormalised as Phong shading does per fragment: the
+                    // scene's normals need not be unit, and an unnormalised
+                    // one (1e29 long, found by fuzzing) overflowed the
+                    // reflection vector to inf - inf = NaN. Too long or
+                    // too short to normalise: the face normal.
+                    let n = (mesh.normals[idx[k] as usize] * sign)
+                        .try_normalize()
+                        .unwrap_or(face);
                     let v = (self.eye - pos[k]).try_normalize().unwrap_or(n);
                     let (t, b) = frame(n, Some(idx[k]));
                     illuminate(&material.illumination, self.lights, pos[k], n, t, b, v)

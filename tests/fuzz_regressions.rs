@@ -1,0 +1,195 @@
+//! Inputs the fuzz targets (`fuzz/`) found crashing, inlined, so that each
+//! stays fixed without cargo-fuzz. Each test names the target, the finding
+//! and the fix.
+
+use glam::{Vec3, Vec4};
+use oit::scene::{AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode};
+use oit::{render, OpacityModel, RenderOptions, Strategy};
+
+/// What `scene_render` asserts: every strategy and opacity model renders
+/// without a panic and without an invalid value (an `Err` is acceptable),
+/// and peeling until done equals the A-buffer bit for bit.
+fn check_every_strategy(scene: &Scene) {
+    scene.validate().expect("the fuzzed scene is valid");
+    let strategies = [
+        Strategy::ABuffer,
+        Strategy::PainterObject,
+        Strategy::PainterTriangle,
+        Strategy::Peel { max_layers: None },
+        Strategy::Peel {
+            max_layers: Some(2),
+        },
+        Strategy::ZBuffer,
+        Strategy::Auto,
+    ];
+    for opacity in OpacityModel::ALL {
+        let mut frames = Vec::new();
+        for strategy in strategies {
+            let opts = RenderOptions {
+                width: 8,
+                height: 8,
+                strategy,
+                opacity,
+                threads: Some(1),
+                ..RenderOptions::default()
+            };
+            if let Ok(f) = render(scene, &opts) {
+                assert_eq!(f.count_invalid(), 0, "{strategy} / {opacity:?}");
+                frames.push((strategy, f));
+            }
+        }
+        let get = |s: Strategy| frames.iter().find(|(k, _)| *k == s).map(|(_, f)| f);
+        if let (Some(a), Some(p)) = (
+            get(Strategy::ABuffer),
+            get(Strategy::Peel { max_layers: None }),
+        ) {
+            let bits = |f: &oit::Frame| -> Vec<u32> {
+                f.pixels.iter().flatten().map(|v| v.to_bits()).collect()
+            };
+            assert_eq!(bits(a), bits(p), "{opacity:?}");
+        }
+    }
+}
+
+/// `scene_render`, crash-1a96d355: a camera with `znear = 2.4e-38` and a
+/// vertex at the eye. Clipping against the near plane made a vertex whose
+/// `w` rounded to a subnormal, `1 / w` overflowed to infinity, and the
+/// snapped coordinate (`i64::MAX`) overflowed the edge function
+/// (`cpu/raster.rs`, "attempt to subtract with overflow"). Fixed in
+/// `cpu/setup.rs`: such pieces are dropped and NDC is clamped to the guard band.
+///
+/// The panic needs overflow checks, which `--release` turns off (without
+/// the fix this test then passes: the wrapped edge function happens to
+/// reject the triangle); the fuzz build has them, and replays the input
+/// (`fuzz/`: `cargo fuzz run scene_render -s none <artifact>`). Here the
+/// test keeps the invariants: no panic, no invalid value, peel equal to the
+/// A-buffer.
+#[test]
+fn vertex_at_the_eye_with_a_tiny_near_plane() {
+    let scene = Scene {
+        name: "fuzz".into(),
+        meshes: vec![Mesh {
+            name: "fuzz mesh 0".into(),
+            positions: vec![
+                Vec3::new(0.0625, 0.0625, 0.0625),
+                Vec3::new(0.0625, 30.11621, 31.62207),
+                Vec3::new(-30.621094, -29.115234, -26.609375),
+            ],
+            normals: vec![Vec3::new(0.08882506, -0.7213101, 0.6868929); 3],
+            indices: vec![[1, 2, 0]],
+            material: 0,
+            ..Mesh::default()
+        }],
+        materials: vec![Material {
+            name: "fuzz material 0".into(),
+            base_color: Vec4::splat(0.0625),
+            emissive: Vec3::splat(0.0625),
+            illumination: Illumination::BlinnPhong {
+                ka: 5.3125,
+                kd: 5.3125,
+                ks: 0.0625,
+                shininess: 3.6183906e-38,
+            },
+            shading: ShadingMode::Flat,
+            alpha_mode: AlphaMode::Opaque,
+            absorption: Vec3::splat(0.0625),
+            thickness: 0.0625,
+            double_sided: true,
+            unlit: true,
+            ..Material::default()
+        }],
+        lights: vec![Light::Directional {
+            direction: Vec3::new(0.5, 0.14550781, 0.0),
+            irradiance: Vec3::ZERO,
+        }],
+        camera: Some(Camera {
+            eye: Vec3::splat(0.0625),
+            target: Vec3::splat(5.3125),
+            up: Vec3::new(5.3125, 29.083008, 28.367188),
+            yfov: 0.3701172,
+            znear: 2.369447e-38,
+            zfar: 0.0625,
+        }),
+        ..Scene::default()
+    };
+    check_every_strategy(&scene);
+    // The same view with the material translucent goes through every
+    // compositor, not only the opaque pass.
+    let mut translucent = scene.clone();
+    translucent.materials[0].alpha_mode = AlphaMode::Blend;
+    check_every_strategy(&translucent);
+}
+
+/// `scene_render`, crash-c1c68366: Gouraud shading of a vertex normal
+/// `(-1.5e29, -4, 0)` (validation asks normals to be finite, not unit).
+/// Gouraud lit with the raw normal: the Phong reflection vector
+/// `2 (n.l) n - l` overflowed and `r.v` was `inf - inf = NaN`, 9 NaN values
+/// in the A-buffer frame. Fixed in `cpu/setup.rs`: Gouraud renormalises the
+/// vertex normal (falling back to the face normal), as Phong shading does.
+#[test]
+fn gouraud_with_a_huge_vertex_normal() {
+    let scene = Scene {
+        name: "fuzz".into(),
+        meshes: vec![
+            Mesh {
+                name: "fuzz mesh 0".into(),
+                positions: vec![
+                    Vec3::new(0.0625, 0.0625, 0.0625),
+                    Vec3::new(-0.0625, 1.8125, 2.125),
+                    Vec3::new(2.6875, 2.8125, 2.9375),
+                ],
+                normals: vec![
+                    Vec3::new(-4.370689e-19, -23.592773, 0.0625),
+                    Vec3::new(-1.4851396e29, -4.0166016, 0.0),
+                    Vec3::new(0.0, 0.0, 1.0),
+                ],
+                indices: vec![[2, 0, 1], [0, 1, 2], [1, 2, 0], [0, 2, 1]],
+                material: 0,
+                ..Mesh::default()
+            },
+            Mesh {
+                name: "fuzz mesh 2".into(),
+                positions: vec![Vec3::ZERO],
+                normals: vec![Vec3::Z],
+                indices: vec![],
+                material: 1,
+                ..Mesh::default()
+            },
+        ],
+        materials: vec![
+            Material {
+                name: "fuzz material 0".into(),
+                base_color: Vec4::ZERO,
+                illumination: Illumination::Phong {
+                    ka: 2.375,
+                    kd: 2.4375,
+                    ks: 2.8125,
+                    shininess: 3.125,
+                },
+                shading: ShadingMode::Gouraud,
+                alpha_mode: AlphaMode::Blend,
+                absorption: Vec3::new(0.0, 0.0, 2.125),
+                thickness: 2.4375,
+                double_sided: true,
+                unlit: false,
+                ..Material::default()
+            },
+            Material {
+                name: "fuzz material 2".into(),
+                base_color: Vec4::ZERO,
+                illumination: Illumination::Phong {
+                    ka: 0.0,
+                    kd: 0.0,
+                    ks: 0.0,
+                    shininess: 0.0,
+                },
+                shading: ShadingMode::Flat,
+                alpha_mode: AlphaMode::Opaque,
+                double_sided: false,
+                ..Material::default()
+            },
+        ],
+        ..Scene::default()
+    };
+    check_every_strategy(&scene);
+}
