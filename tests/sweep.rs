@@ -423,7 +423,10 @@ fn cli_sweep_writes_files_and_draws_no_bar_off_a_terminal() {
     assert!(out.status.success(), "{stdout}\n{stderr}");
     // stderr is a pipe here: indicatif's stderr target draws nothing. The
     // Vulkan loader's "XDG_RUNTIME_DIR is invalid" lines are noise, not ours.
-    let ours: Vec<&str> = stderr.lines().filter(|l| !l.contains("XDG_RUNTIME_DIR")).collect();
+    let ours: Vec<&str> = stderr
+        .lines()
+        .filter(|l| !l.contains("XDG_RUNTIME_DIR"))
+        .collect();
     assert!(ours.is_empty(), "{ours:?}");
     assert!(
         stdout.contains("abuffer-exact") && stdout.contains("peel:2-linear"),
