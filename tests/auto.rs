@@ -132,17 +132,27 @@ fn flat_shading_lights_once_per_triangle_and_unlit_not_at_all() {
         .all(|t| matches!(t.lighting, Lighting::None)));
 }
 
+/// A GPU renderer, or `None` (with the reason printed) where there is no
+/// adapter; a failure instead when `OIT_REQUIRE_GPU=1` (CI).
+#[cfg(feature = "gpu")]
+fn gpu() -> Option<oit::gpu::GpuRenderer> {
+    match oit::gpu::GpuRenderer::new() {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("OIT_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("OIT_REQUIRE_GPU=1 but {e}")
+        }
+        Err(e) => {
+            eprintln!("skipping: {e}");
+            None
+        }
+    }
+}
+
 /// On the GPU too, auto picks by the GPU's cost model and matches the A-buffer.
 #[cfg(feature = "gpu")]
 #[test]
 fn gpu_auto_matches_gpu_abuffer() {
-    let g = match oit::gpu::GpuRenderer::new() {
-        Ok(g) => g,
-        Err(e) if std::env::var("OIT_REQUIRE_GPU").as_deref() == Ok("1") => {
-            panic!("OIT_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => return eprintln!("skipping: {e}"),
-    };
+    let Some(g) = gpu() else { return };
     for spec in ["stack", "cyclic", "spheres:count=8,segments=8"] {
         let s = presets::build(spec).unwrap();
         let o = |strategy| RenderOptions {
@@ -180,5 +190,89 @@ fn gpu_auto_matches_gpu_abuffer() {
         .unwrap();
     assert_eq!(f.auto.unwrap().chosen, Strategy::ZBuffer);
     assert_eq!(f.stats.fragments, 0);
-    println!("GPU zbuffer peak bytes: {}", f.stats.peak_bytes);
+    // No compositing storage at all: no counts, offsets or fragment list.
+    assert_eq!(f.stats.peak_bytes, 0);
+    let a = g
+        .render(
+            &s,
+            &RenderOptions {
+                strategy: Strategy::ABuffer,
+                backend: oit::Backend::Gpu,
+                width: 64,
+                height: 64,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
+    assert!(a.pixels == f.pixels, "GPU zbuffer differs from GPU abuffer");
+    // With translucent fragments in view, zbuffer refuses rather than drop them.
+    let e = g
+        .render(
+            &presets::build("stack").unwrap(),
+            &RenderOptions {
+                strategy: Strategy::ZBuffer,
+                backend: oit::Backend::Gpu,
+                width: 32,
+                height: 32,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("translucent fragments"), "{e}");
+}
+
+/// The GPU compiles a shader variant with only the models a scene uses
+/// (the Cook-Torrance code is absent when no material uses it), once: a
+/// second frame of the same scene, with any strategy, compiles nothing.
+#[cfg(feature = "gpu")]
+#[test]
+fn gpu_compiles_only_the_variant_a_scene_uses_and_only_once() {
+    use oit::gpu::variants::ShaderFeatures;
+    use oit::scene::Illumination;
+    let Some(g) = gpu() else { return };
+    assert!(
+        g.compiled_variants().is_empty(),
+        "nothing compiled before a frame"
+    );
+    let mut phong = presets::build("spheres:count=4,segments=6").unwrap();
+    for m in &mut phong.materials {
+        m.unlit = false;
+        m.illumination = Illumination::Phong {
+            ka: 0.1,
+            kd: 0.7,
+            ks: 0.3,
+            shininess: 20.0,
+        };
+    }
+    let o = |strategy| RenderOptions {
+        strategy,
+        backend: oit::Backend::Gpu,
+        width: 32,
+        height: 32,
+        ..RenderOptions::default()
+    };
+    let only_phong = ShaderFeatures {
+        phong: true,
+        ..ShaderFeatures::NONE
+    };
+    assert_eq!(
+        oit::gpu::GpuRenderer::shader_features(&phong, &o(Strategy::ABuffer)),
+        only_phong
+    );
+    g.render(&phong, &o(Strategy::ABuffer)).unwrap();
+    assert_eq!(g.compiled_variants(), [only_phong]);
+    g.render(&phong, &o(Strategy::ABuffer)).unwrap();
+    g.render(&phong, &o(Strategy::Peel { max_layers: None }))
+        .unwrap();
+    assert_eq!(
+        g.compiled_variants(),
+        [only_phong],
+        "a second frame compiled again"
+    );
+    // The shading preset uses every model: a second variant, with Cook-Torrance.
+    let all = presets::build("shading:segments=6").unwrap();
+    g.render(&all, &o(Strategy::ABuffer)).unwrap();
+    let v = g.compiled_variants();
+    assert_eq!(v.len(), 2);
+    assert!(v[1].cook_torrance && v[1].ashikhmin_shirley, "{v:?}");
 }

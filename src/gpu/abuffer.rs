@@ -117,7 +117,7 @@ pub fn plan_tiles(
 pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, RenderStats)> {
     let n = ctx.pixels();
     let (w, h) = (ctx.width, ctx.height);
-    let p = &ctx.r.pipelines;
+    let p = &ctx.p;
     let range = ctx.data.translucent.clone();
     let out = ctx.storage("oit pixels", n as u64 * 16);
     let dummy = ctx.dummy_target();

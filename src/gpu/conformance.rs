@@ -5,6 +5,7 @@
 
 use super::layout::ConformanceCase;
 use super::pipelines::module_source;
+use super::variants::ShaderFeatures;
 use super::GpuRenderer;
 use crate::error::{Error, Result};
 use wgpu::util::DeviceExt;
@@ -41,7 +42,8 @@ pub fn run(r: &GpuRenderer, cases: &[ConformanceCase]) -> Result<Vec<([f32; 4], 
     }
     let d = &r.device;
     let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
-    let src = module_source(false) + include_str!("shaders/conformance.wgsl");
+    let src = module_source(false, &ShaderFeatures::ALL).map_err(Error::Gpu)?
+        + include_str!("shaders/conformance.wgsl");
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("oit conformance"),
         source: wgpu::ShaderSource::Wgsl(src.into()),

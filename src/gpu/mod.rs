@@ -29,6 +29,8 @@ pub mod peel;
 pub mod pipelines;
 pub mod setup;
 pub mod timer;
+pub mod variants;
+pub mod zbuffer;
 
 use crate::error::{Error, Result};
 use crate::frame::{Frame, RenderStats, Timing};
@@ -37,8 +39,10 @@ use crate::scene::Scene;
 use layout::{counter, TileRect};
 use pipelines::Pipelines;
 use setup::SceneData;
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
+use variants::ShaderFeatures;
 use wgpu::util::DeviceExt;
 
 /// Largest A-buffer fragment buffer whatever the device says: 1 GiB. lavapipe
@@ -55,7 +59,11 @@ pub struct GpuRenderer {
     adapter: wgpu::Adapter,
     pub(crate) device: wgpu::Device,
     pub(crate) queue: wgpu::Queue,
-    pub(crate) pipelines: Pipelines,
+    dual_source: bool,
+    /// Compiled shader variants, by the features they were built with.
+    variants: Mutex<HashMap<ShaderFeatures, Arc<Pipelines>>>,
+    /// Every compilation, in order (a variant compiles once per renderer).
+    compiled: Mutex<Vec<ShaderFeatures>>,
     timestamps: bool,
     float32_blendable: bool,
     /// Largest fragment buffer the A-buffer allocates, bytes: the smaller of
@@ -106,11 +114,6 @@ impl GpuRenderer {
         // Errors outside an error scope must not panic (the default handler does).
         device.on_uncaptured_error(Arc::new(|e| eprintln!("oit: uncaptured GPU error: {e}")));
         let dual = required_features.contains(wgpu::Features::DUAL_SOURCE_BLENDING);
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pipelines = Pipelines::new(&device, dual);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!("building the pipelines: {e}")));
-        }
         let fragment_buffer_limit = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
@@ -119,7 +122,9 @@ impl GpuRenderer {
             adapter,
             device,
             queue,
-            pipelines,
+            dual_source: dual,
+            variants: Mutex::new(HashMap::new()),
+            compiled: Mutex::new(Vec::new()),
             timestamps: required_features.contains(wgpu::Features::TIMESTAMP_QUERY),
             float32_blendable: required_features.contains(wgpu::Features::FLOAT32_BLENDABLE),
             fragment_buffer_limit,
@@ -132,9 +137,51 @@ impl GpuRenderer {
         AdapterSummary {
             name: info.name,
             backend: format!("{:?}", info.backend),
-            dual_source_blending: self.pipelines.painter_dual.is_some(),
+            dual_source_blending: self.dual_source,
             timestamp_query: self.timestamps,
         }
+    }
+
+    /// The pipelines of the shader variant with `features`, compiled on
+    /// first use and cached.
+    pub(crate) fn pipelines_for(&self, features: &ShaderFeatures) -> Result<Arc<Pipelines>> {
+        let mut cache = self
+            .variants
+            .lock()
+            .map_err(|_| Error::Gpu("the shader variant cache was poisoned".into()))?;
+        if let Some(p) = cache.get(features) {
+            return Ok(p.clone());
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let built = Pipelines::new(&self.device, self.dual_source, features);
+        let err = pollster::block_on(scope.pop());
+        let p = match (built, err) {
+            (Ok(p), None) => Arc::new(p),
+            (Err(e), _) => return Err(Error::Gpu(format!("shader variant {features}: {e}"))),
+            (_, Some(e)) => {
+                return Err(Error::Gpu(format!(
+                    "building the pipelines of shader variant {features}: {e}"
+                )))
+            }
+        };
+        cache.insert(*features, p.clone());
+        if let Ok(mut log) = self.compiled.lock() {
+            log.push(*features);
+        }
+        Ok(p)
+    }
+
+    /// The shader variants this renderer has compiled, in order: one per
+    /// distinct [`ShaderFeatures`] of the scenes it rendered (issue 7's
+    /// "a second frame does not compile again").
+    pub fn compiled_variants(&self) -> Vec<ShaderFeatures> {
+        self.compiled.lock().map(|v| v.clone()).unwrap_or_default()
+    }
+
+    /// The features the shaders need for `scene` with `opts`: the variant a
+    /// render compiles (or finds cached).
+    pub fn shader_features(scene: &Scene, opts: &RenderOptions) -> ShaderFeatures {
+        SceneData::new(scene, opts).features
     }
 
     /// Lowers the largest A-buffer fragment buffer (bytes; at least one
@@ -233,14 +280,15 @@ impl GpuRenderer {
                     what: "painters without FLOAT32_BLENDABLE (f32 blending)".into(),
                 });
             }
-            if data.coloured_opacity && self.pipelines.painter_dual.is_none() {
+            if data.coloured_opacity && !self.dual_source {
                 return Err(Error::Unsupported {
                     backend: "gpu",
                     what: "painters with coloured absorption (per-channel opacity) without DUAL_SOURCE_BLENDING".into(),
                 });
             }
         }
-        let ctx = FrameCtx::new(self, &data, opts);
+        let p = self.pipelines_for(&data.features)?;
+        let ctx = FrameCtx::new(self, p, &data, opts);
         let opaque = opaque::run(&ctx)?;
         let opaque_fragments = opaque::count(&ctx, &opaque)?;
         let (pixels, mut stats) = match opts.strategy {
@@ -248,10 +296,8 @@ impl GpuRenderer {
             Strategy::Peel { max_layers } => peel::run(&ctx, &opaque, max_layers)?,
             Strategy::PainterObject | Strategy::PainterTriangle => painter::run(&ctx, &opaque)?,
             Strategy::ZBuffer => {
-                // The A-buffer's counting pass finds the translucent
-                // fragments in view; with none it allocates no list and only
-                // writes the opaque base. With some, refuse: never drop them.
-                let (pixels, stats) = abuffer::run(&ctx, &opaque)?;
+                // Translucent fragments in view: refuse, never drop them.
+                let (pixels, stats) = zbuffer::run(&ctx, &opaque)?;
                 if stats.fragments > 0 {
                     return Err(Error::option(
                         "strategy",
@@ -347,6 +393,8 @@ pub fn adapter_available() -> bool {
 pub struct FrameCtx<'a> {
     /// The renderer.
     pub r: &'a GpuRenderer,
+    /// The pipelines of the scene's shader variant.
+    pub p: Arc<Pipelines>,
     /// The flattened scene.
     pub data: &'a SceneData,
     /// Group 0.
@@ -377,7 +425,12 @@ fn storage_init(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffe
 }
 
 impl<'a> FrameCtx<'a> {
-    fn new(r: &'a GpuRenderer, data: &'a SceneData, opts: &RenderOptions) -> FrameCtx<'a> {
+    fn new(
+        r: &'a GpuRenderer,
+        p: Arc<Pipelines>,
+        data: &'a SceneData,
+        opts: &RenderOptions,
+    ) -> FrameCtx<'a> {
         let d = &r.device;
         let globals = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("oit globals"),
@@ -403,11 +456,12 @@ impl<'a> FrameCtx<'a> {
         }));
         let scene_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("oit scene"),
-            layout: &r.pipelines.group0,
+            layout: &p.group0,
             entries: &entries,
         });
         FrameCtx {
             r,
+            p,
             data,
             scene_group,
             timer: timer::Timer::new(d, r.timestamps),
@@ -594,7 +648,7 @@ impl Group1<'_> {
         }
         d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("oit compositing"),
-            layout: &ctx.r.pipelines.group1,
+            layout: &ctx.p.group1,
             entries: &entries,
         })
     }

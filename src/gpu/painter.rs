@@ -59,7 +59,7 @@ fn blend_pass(
 /// Runs a painter (the order is already in the draw-order buffer).
 pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, RenderStats)> {
     let n = ctx.pixels() as u64;
-    let p = &ctx.r.pipelines;
+    let p = &ctx.p;
     let out = ctx.storage("oit pixels", n * 16);
     let counters = ctx.counters();
     let group = Group1 {

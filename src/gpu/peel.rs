@@ -41,7 +41,7 @@ pub fn run(
     max_layers: Option<u32>,
 ) -> Result<(Vec<[f32; 4]>, RenderStats)> {
     let n = ctx.pixels() as u64;
-    let p = &ctx.r.pipelines;
+    let p = &ctx.p;
     let range = ctx.data.translucent.clone();
     let out = ctx.storage("oit pixels", n * 16);
     let bound = ctx.storage("oit peel bound", n * 8);

@@ -12,6 +12,7 @@
 //! into a dummy target with an empty write mask (DESIGN.md's lavapipe
 //! pitfall: without it llvmpipe drops earlier draws' side effects).
 
+use super::variants::{preprocess, ShaderFeatures};
 use wgpu::*;
 
 /// The WGSL sources, in concatenation order.
@@ -33,8 +34,10 @@ pub const SOURCES: [&str; 12] = [
 /// The dual-source painter entry point.
 pub const DUAL_SOURCE: &str = include_str!("shaders/painter_dual.wgsl");
 
-/// The full module's source.
-pub fn module_source(dual_source: bool) -> String {
+/// The module's source for one variant: the parts concatenated, then the
+/// `//#if` blocks of features the variant lacks dropped. `Err` only for a
+/// malformed directive (a bug in the sources, which a test rules out).
+pub fn module_source(dual_source: bool, features: &ShaderFeatures) -> Result<String, String> {
     let mut s = String::new();
     if dual_source {
         s.push_str("enable dual_source_blending;\n");
@@ -46,7 +49,7 @@ pub fn module_source(dual_source: bool) -> String {
     if dual_source {
         s.push_str(DUAL_SOURCE);
     }
-    s
+    preprocess(&s, features)
 }
 
 /// Format of the dummy target of storage-writing passes.
@@ -108,6 +111,10 @@ pub struct Pipelines {
     pub painter_trans: RenderPipeline,
     /// Painter final pixels.
     pub painter_finish: ComputePipeline,
+    /// Z-buffer check for translucent fragments in view.
+    pub zbuffer_count: RenderPipeline,
+    /// Z-buffer final pixels.
+    pub zbuffer_finish: ComputePipeline,
 }
 
 fn storage(binding: u32, read_only: bool, visibility: ShaderStages) -> BindGroupLayoutEntry {
@@ -160,8 +167,13 @@ const BLEND_KEEP_ALPHA: BlendComponent = BlendComponent {
 };
 
 impl Pipelines {
-    /// Compiles the module and builds every pipeline.
-    pub fn new(device: &Device, dual_source: bool) -> Pipelines {
+    /// Compiles one variant of the module and builds every pipeline.
+    pub fn new(
+        device: &Device,
+        dual_source: bool,
+        features: &ShaderFeatures,
+    ) -> Result<Pipelines, String> {
+        let source = module_source(dual_source, features)?;
         let all = ShaderStages::VERTEX | ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
         let fc = ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
         let group0 = device.create_bind_group_layout(&BindGroupLayoutDescriptor {
@@ -204,7 +216,7 @@ impl Pipelines {
         });
         let module = device.create_shader_module(ShaderModuleDescriptor {
             label: Some("oit"),
-            source: ShaderSource::Wgsl(module_source(dual_source).into()),
+            source: ShaderSource::Wgsl(source.into()),
         });
         let layout = |groups: &[&BindGroupLayout]| {
             let groups: Vec<Option<&BindGroupLayout>> = groups.iter().map(|g| Some(*g)).collect();
@@ -318,7 +330,7 @@ impl Pipelines {
             dst_factor: BlendFactor::OneMinusSrc,
             operation: BlendOperation::Add,
         };
-        Pipelines {
+        Ok(Pipelines {
             opaque,
             opaque_count: render("oit opaque count", &l01, "fs_opaque_count", &dummy, None),
             abuffer_count: render("oit abuffer count", &l01, "fs_abuffer_count", &dummy, None),
@@ -360,9 +372,11 @@ impl Pipelines {
                 None,
             ),
             painter_finish: compute("oit painter finish", &l012, "cs_painter_finish"),
+            zbuffer_count: render("oit zbuffer count", &l01, "fs_zbuffer_count", &dummy, None),
+            zbuffer_finish: compute("oit zbuffer finish", &l01, "cs_zbuffer_finish"),
             group0,
             group1,
             group2,
-        }
+        })
     }
 }

@@ -7,6 +7,7 @@
 //! Transforming, clipping and lighting per vertex happen in `vertex.wgsl`.
 
 use super::layout::*;
+use super::variants::ShaderFeatures;
 use crate::composite::painter::{object_order, triangle_order};
 use crate::cpu::setup::generate_tangents;
 use crate::options::{RenderOptions, Strategy};
@@ -42,6 +43,9 @@ pub struct SceneData {
     /// Whether some translucent material can have unequal opacities per
     /// channel (coloured absorption): the painters then need dual-source blending.
     pub coloured_opacity: bool,
+    /// What the shaders need: the models and features of the materials of
+    /// the drawn meshes (the shader variant).
+    pub features: ShaderFeatures,
 }
 
 fn shading_index(m: ShadingMode) -> u32 {
@@ -165,8 +169,17 @@ impl SceneData {
         let mut vertices = Vec::new();
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let (mut opaque, mut translucent) = (Vec::new(), Vec::new());
+        let mut features = ShaderFeatures::NONE;
         for m in &scene.meshes {
             let mat = &scene.materials[m.material];
+            if !m.indices.is_empty() {
+                features.add_material(
+                    &mat.illumination,
+                    mat.unlit,
+                    // Sampled even without UVs (at (0, 0)), as on the CPU.
+                    mat.base_color_texture.is_some(),
+                );
+            }
             // As the CPU: tangents only for anisotropic models, from the file or the UVs.
             let tangents = if mat.illumination.is_anisotropic() {
                 generate_tangents(m)
@@ -249,6 +262,7 @@ impl SceneData {
             translucent: n_opaque..n_opaque + n_translucent,
             painter: n_opaque + n_translucent..n_opaque + n_translucent + n_painter,
             coloured_opacity,
+            features,
         }
     }
 }

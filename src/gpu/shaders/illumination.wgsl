@@ -5,6 +5,9 @@
 // A material's model is `GpuMaterial.model`: 0 Phong, 1 Blinn-Phong,
 // 2 Cook-Torrance, 3 Ashikhmin-Shirley; `params` and `spec_color` hold its
 // parameters as src/gpu/layout.rs documents.
+//
+// `//#if MODEL` blocks hold each model's code: a variant is built with only
+// the models its scene uses (src/gpu/variants.rs).
 
 const PI: f32 = 3.14159265358979323846;
 
@@ -25,6 +28,7 @@ fn powf(x: f32, y: f32) -> f32 {
     return pow(x, y);
 }
 
+//#if cook_torrance || ashikhmin_shirley
 // `powi(5)`.
 fn powi5(x: f32) -> f32 {
     let x2 = x * x;
@@ -36,18 +40,24 @@ fn fresnel_schlick(f0: vec3<f32>, cos_theta: f32) -> vec3<f32> {
     return f0 + (vec3<f32>(1.0) - f0) * m;
 }
 
+//#endif
+//#if cook_torrance
 fn beckmann(n_dot_h: f32, m: f32) -> f32 {
     let c2 = max(n_dot_h * n_dot_h, 1e-12);
     let tan2 = (1.0 - c2) / c2;
     let m2 = m * m;
     return exp(-tan2 / m2) / (PI * m2 * c2 * c2);
 }
+//#endif
 
+//#if cook_torrance
 fn geometric_attenuation(n_dot_h: f32, n_dot_v: f32, n_dot_l: f32, v_dot_h: f32) -> f32 {
     let vh = max(v_dot_h, 1e-12);
     return min(min(2.0 * n_dot_h * n_dot_v / vh, 2.0 * n_dot_h * n_dot_l / vh), 1.0);
 }
+//#endif
 
+//#if ashikhmin_shirley
 fn ashikhmin_exponent(h_dot_t: f32, h_dot_b: f32, nu: f32, nv: f32) -> f32 {
     let t2 = h_dot_t * h_dot_t;
     let b2 = h_dot_b * h_dot_b;
@@ -57,6 +67,7 @@ fn ashikhmin_exponent(h_dot_t: f32, h_dot_b: f32, nu: f32, nv: f32) -> f32 {
     }
     return (nu * t2 + nv * b2) / s;
 }
+//#endif
 
 fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, v: vec3<f32>) -> Reflectance {
     let nl = dot(n, l);
@@ -71,6 +82,7 @@ fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, 
     let nh = max(dot(n, h), 0.0);
     let p = m.params;
     switch m.model {
+//#if phong
         case 0u: {
             // Phong: ka, kd, ks, shininess.
             let r = 2.0 * nl * n - l;
@@ -81,6 +93,8 @@ fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, 
             }
             out = Reflectance(vec3<f32>(p.y / PI), vec3<f32>(s));
         }
+//#endif
+//#if blinn_phong
         case 1u: {
             // Blinn-Phong: ka, kd, ks, shininess.
             var s = 0.0;
@@ -89,6 +103,8 @@ fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, 
             }
             out = Reflectance(vec3<f32>(p.y / PI), vec3<f32>(s));
         }
+//#endif
+//#if cook_torrance
         case 2u: {
             // Cook-Torrance: roughness, kd; spec_color = f0.
             var specular = vec3<f32>(0.0);
@@ -101,7 +117,9 @@ fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, 
             }
             out = Reflectance(vec3<f32>(p.y / PI), specular);
         }
-        default: {
+//#endif
+//#if ashikhmin_shirley
+        case 3u: {
             // Ashikhmin-Shirley: nu, nv, rd; spec_color = rs.
             let rs = m.spec_color.xyz;
             let diffuse_scalar = 28.0 * p.z / (23.0 * PI);
@@ -117,6 +135,11 @@ fn brdf(m: GpuMaterial, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, l: vec3<f32>, 
                 specular = fresnel_schlick(rs, hk) * s;
             }
             out = Reflectance(diffuse, specular);
+        }
+//#endif
+        default: {
+            // A model this variant was built without: no material of the
+            // scene uses it, so no fragment gets here.
         }
     }
     return out;
@@ -140,6 +163,7 @@ fn ambient_weight(m: GpuMaterial) -> f32 {
 // 1 point (vector = position, value = intensity), 2 ambient (value = radiance).
 fn illuminate(m: GpuMaterial, pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, v: vec3<f32>) -> Reflectance {
     var out = Reflectance(vec3<f32>(0.0), vec3<f32>(0.0));
+//#if lighting
     for (var i = 0u; i < globals.light_count; i++) {
         let light = lights[i];
         var l: vec3<f32>;
@@ -171,5 +195,6 @@ fn illuminate(m: GpuMaterial, pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec
         out.diffuse += f.diffuse * e * nl;
         out.specular += f.specular * e * nl;
     }
+//#endif
     return out;
 }

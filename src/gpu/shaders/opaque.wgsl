@@ -31,3 +31,28 @@ fn fs_opaque_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(0
     }
     return vec4<f32>(0.0);
 }
+
+// The zbuffer strategy (src/gpu/zbuffer.rs): counts the translucent
+// fragments in front of the opaque surface in one counter, so that a frame
+// with any is refused rather than drawn without them.
+@fragment
+fn fs_zbuffer_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if !culled(in, front) && in_front_of_opaque(in) {
+        atomicAdd(&counters[COUNTER_FRAGMENTS], 1u);
+    }
+    return vec4<f32>(0.0);
+}
+
+// The zbuffer strategy's pixels: the opaque pass's colour, composited with
+// nothing (`finish` of an empty accumulator, as the CPU's z-buffer tile).
+@compute @workgroup_size(64)
+fn cs_zbuffer_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= globals.width * globals.height {
+        return;
+    }
+    let x = i % globals.width;
+    let y = i / globals.width;
+    let base = textureLoad(opaque_color, vec2<i32>(i32(x), i32(y)), 0);
+    out_pixels[i] = finish(accum_clear(), base);
+}

@@ -9,9 +9,11 @@ fn is_translucent(m: GpuMaterial) -> bool {
 
 fn surface_albedo(m: GpuMaterial, uv: vec2<f32>, vertex_color: vec4<f32>) -> vec4<f32> {
     var c = m.base_color * vertex_color;
+//#if textures
     if m.texture >= 0 {
         c *= sample_bilinear(textures[u32(m.texture)], uv);
     }
+//#endif
     return c;
 }
 

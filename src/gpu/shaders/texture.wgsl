@@ -4,6 +4,8 @@
 // centres at +0.5, wrap modes per axis (0 repeat, 1 mirrored repeat,
 // 2 clamp to edge). The CPU reduces coordinates in f64; here it is f32, so
 // the fractional weight can differ in the last bits for large coordinates.
+// Only variants with a textured material have it (src/gpu/variants.rs).
+//#if textures
 
 fn wrap_texel(i: i32, n: u32, mode: u32) -> u32 {
     let ni = i32(n);
@@ -56,3 +58,4 @@ fn sample_bilinear(t: GpuTexture, uv_in: vec2<f32>) -> vec4<f32> {
     let bottom = lerp4(texel_at(t, xi, yi + 1), texel_at(t, xi + 1, yi + 1), fx);
     return lerp4(top, bottom, fy);
 }
+//#endif
