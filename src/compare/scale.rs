@@ -21,9 +21,7 @@
 //! cannot do are skipped as in the sweep (rule 3 there).
 
 use super::metrics::compare;
-use super::sweep::{
-    csv_cell, is_skip, median, push_skip, timed, write_file, write_json, Skipped, Step,
-};
+use super::sweep::{csv_cell, is_skip, median, push_skip, timed, write_study, Skipped, Step};
 use crate::cpu::CpuRenderer;
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy, MAX_DIMENSION};
@@ -355,19 +353,14 @@ impl Scale {
     /// Writes `scale.json`, `scale.csv`, `scale.svg` and `scale.png` into
     /// `out_dir` (created if missing) and returns their paths.
     pub fn write(&self, out_dir: &Path) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(out_dir).map_err(|source| Error::Io {
-            path: out_dir.to_owned(),
-            source,
-        })?;
-        let json = out_dir.join("scale.json");
-        write_json(&json, self)?;
-        let csv = out_dir.join("scale.csv");
-        write_file(&csv, self.to_csv())?;
-        let svg = out_dir.join("scale.svg");
-        write_file(&svg, super::plot::scale_svg(self)?)?;
-        let png = out_dir.join("scale.png");
-        super::plot::save_png(&super::plot::scale_png(self)?, &png)?;
-        Ok(vec![json, csv, svg, png])
+        write_study(
+            out_dir,
+            "scale",
+            self,
+            self.to_csv(),
+            super::plot::scale_svg(self)?,
+            &super::plot::scale_png(self)?,
+        )
     }
 }
 

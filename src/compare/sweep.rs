@@ -447,6 +447,32 @@ pub(crate) fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<()> 
 }
 
 /// `value` as pretty JSON with a final newline, written to `path`.
+/// Writes a study's four files, `STEM.json` (`value`), `STEM.csv`,
+/// `STEM.svg` and `STEM.png`, into `out_dir` (created if missing) and
+/// returns their paths.
+pub(crate) fn write_study(
+    out_dir: &Path,
+    stem: &str,
+    value: &impl Serialize,
+    csv: String,
+    svg: String,
+    png: &image::RgbImage,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(out_dir).map_err(|source| Error::Io {
+        path: out_dir.to_owned(),
+        source,
+    })?;
+    let paths: Vec<PathBuf> = ["json", "csv", "svg", "png"]
+        .iter()
+        .map(|ext| out_dir.join(format!("{stem}.{ext}")))
+        .collect();
+    write_json(&paths[0], value)?;
+    write_file(&paths[1], csv)?;
+    write_file(&paths[2], svg)?;
+    super::plot::save_png(png, &paths[3])?;
+    Ok(paths)
+}
+
 pub(crate) fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     let json = serde_json::to_string_pretty(value).map_err(|e| Error::Io {
         path: path.to_owned(),
@@ -504,19 +530,14 @@ impl Sweep {
     /// Writes `sweep.json`, `sweep.csv`, `sweep.svg` and `sweep.png` into
     /// `out_dir` (created if missing) and returns their paths.
     pub fn write(&self, out_dir: &Path) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(out_dir).map_err(|source| Error::Io {
-            path: out_dir.to_owned(),
-            source,
-        })?;
-        let json = out_dir.join("sweep.json");
-        write_json(&json, self)?;
-        let csv = out_dir.join("sweep.csv");
-        write_file(&csv, self.to_csv())?;
-        let svg = out_dir.join("sweep.svg");
-        write_file(&svg, super::plot::sweep_svg(self)?)?;
-        let png = out_dir.join("sweep.png");
-        super::plot::save_png(&super::plot::sweep_png(self)?, &png)?;
-        Ok(vec![json, csv, svg, png])
+        write_study(
+            out_dir,
+            "sweep",
+            self,
+            self.to_csv(),
+            super::plot::sweep_svg(self)?,
+            &super::plot::sweep_png(self)?,
+        )
     }
 }
 
