@@ -63,7 +63,26 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
 
 #[cfg(feature = "gpu")]
 fn render_gpu(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-    gpu::GpuRenderer::new()?.render(scene, opts)
+    shared_gpu()?.render(scene, opts)
+}
+
+/// The process's GPU renderer, created on first use and kept: every
+/// [`render`] on the GPU shares one device and its compiled shader variants
+/// (creating a renderer per frame would pay for the device and the
+/// compilation each time). `Err(GpuUnavailable)` where it could not be
+/// created (the reason is kept).
+#[cfg(feature = "gpu")]
+pub fn shared_gpu() -> Result<&'static gpu::GpuRenderer> {
+    static GPU: std::sync::OnceLock<std::result::Result<gpu::GpuRenderer, String>> =
+        std::sync::OnceLock::new();
+    GPU.get_or_init(|| {
+        gpu::GpuRenderer::new().map_err(|e| match e {
+            Error::GpuUnavailable(why) => why,
+            other => other.to_string(),
+        })
+    })
+    .as_ref()
+    .map_err(|e| Error::GpuUnavailable(e.clone()))
 }
 
 #[cfg(not(feature = "gpu"))]

@@ -255,10 +255,7 @@ fn gpu_compiles_only_the_variant_a_scene_uses_and_only_once() {
         phong: true,
         ..ShaderFeatures::NONE
     };
-    assert_eq!(
-        oit::gpu::GpuRenderer::shader_features(&phong, &o(Strategy::ABuffer)),
-        only_phong
-    );
+    assert_eq!(oit::gpu::GpuRenderer::shader_features(&phong), only_phong);
     g.render(&phong, &o(Strategy::ABuffer)).unwrap();
     assert_eq!(g.compiled_variants(), [only_phong]);
     g.render(&phong, &o(Strategy::ABuffer)).unwrap();

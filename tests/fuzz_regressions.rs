@@ -56,7 +56,9 @@ fn check_every_strategy(scene: &Scene) {
 /// `w` rounded to a subnormal, `1 / w` overflowed to infinity, and the
 /// snapped coordinate (`i64::MAX`) overflowed the edge function
 /// (`cpu/raster.rs`, "attempt to subtract with overflow"). Fixed in
-/// `cpu/setup.rs`: such pieces are dropped and NDC is clamped to the guard band.
+/// `cpu/setup.rs`: NDC is clamped to the guard band, and a triangle whose
+/// clipped `w` rounds to zero or below is refused with an error naming it
+/// (never dropped silently).
 ///
 /// The panic needs overflow checks, which `--release` turns off (without
 /// the fix this test then passes: the wrapped edge function happens to
@@ -113,6 +115,22 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
         ..Scene::default()
     };
     check_every_strategy(&scene);
+    let e = render(
+        &scene,
+        &RenderOptions {
+            width: 8,
+            height: 8,
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("mesh 0 (\"fuzz mesh 0\") triangle 0 (primitive 0)")
+            && e.contains("cannot be placed on screen in f32")
+            && e.contains("znear = 2.369447e-38"),
+        "{e}"
+    );
     // The same view with the material translucent goes through every
     // compositor, not only the opaque pass.
     let mut translucent = scene.clone();

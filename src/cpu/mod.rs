@@ -89,6 +89,7 @@ impl CpuRenderer {
 fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     let (w, h) = (opts.width, opts.height);
     let prep = Prepared::new(scene, w, h, opts.shading);
+    prep.check_placeable()?;
     let params = ShadeParams {
         opacity: opts.opacity,
         grazing: opts.grazing,

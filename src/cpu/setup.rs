@@ -88,6 +88,10 @@ pub struct Prepared<'a> {
     pub width: u32,
     /// Viewport height.
     pub height: u32,
+    /// Primitives that cannot be placed on screen in f32, with the `w` a
+    /// clipped vertex rounded to (see `SetupCtx::setup`). Renders refuse a
+    /// scene with any ([`Prepared::check_placeable`]) rather than drop them.
+    pub unplaceable: Vec<(u32, f32)>,
 }
 
 #[derive(Clone, Copy)]
@@ -209,7 +213,7 @@ impl<'a> Prepared<'a> {
             height,
             shading,
         };
-        let per_tri: Vec<(Option<Triangle>, Vec<SubTri>)> = jobs
+        let per_tri: Vec<Result<(Option<Triangle>, Vec<SubTri>), f32>> = jobs
             .par_iter()
             .enumerate()
             .map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti))
@@ -217,7 +221,12 @@ impl<'a> Prepared<'a> {
         let mut tris = Vec::with_capacity(per_tri.len());
         let mut subs = Vec::new();
         let mut sub_range = Vec::with_capacity(per_tri.len());
-        for (t, s) in per_tri {
+        let mut unplaceable = Vec::new();
+        for (prim, r) in per_tri.into_iter().enumerate() {
+            let (t, s) = r.unwrap_or_else(|w| {
+                unplaceable.push((prim as u32, w));
+                (None, Vec::new())
+            });
             let start = subs.len() as u32;
             subs.extend(s);
             sub_range.push((start, subs.len() as u32));
@@ -235,7 +244,35 @@ impl<'a> Prepared<'a> {
             first_prim,
             width,
             height,
+            unplaceable,
         }
+    }
+
+    /// `Err` naming the first primitive that cannot be placed on screen in
+    /// f32 (a clipped vertex's `w` rounds to zero, a subnormal or below:
+    /// a near plane far too close for the scene's coordinates), and how many
+    /// there are. Renders call it before drawing, so no triangle is dropped
+    /// silently.
+    pub fn check_placeable(&self) -> crate::Result<()> {
+        let Some(&(prim, w)) = self.unplaceable.first() else {
+            return Ok(());
+        };
+        let mesh = self.first_prim.partition_point(|&f| f <= prim) - 1;
+        let cam = self.scene.camera_or_framing();
+        Err(crate::Error::InvalidScene {
+            location: format!(
+                "mesh {mesh} (\"{}\") triangle {} (primitive {prim})",
+                self.scene.meshes[mesh].name,
+                prim - self.first_prim[mesh]
+            ),
+            message: format!(
+                "cannot be placed on screen in f32: clipped to the near plane (znear = {:e}) \
+                 a vertex's w rounds to {w:e}; {} triangle(s) in all. Move the near plane \
+                 out or the geometry away from the camera plane",
+                cam.znear,
+                self.unplaceable.len()
+            ),
+        })
     }
 
     /// The triangle of a screen triangle.
@@ -266,7 +303,7 @@ struct SetupCtx<'s> {
 }
 
 impl SetupCtx<'_> {
-    fn setup(&self, prim: u32, mi: u32, ti: u32) -> (Option<Triangle>, Vec<SubTri>) {
+    fn setup(&self, prim: u32, mi: u32, ti: u32) -> Result<(Option<Triangle>, Vec<SubTri>), f32> {
         let mesh = &self.scene.meshes[mi as usize];
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];
@@ -293,7 +330,7 @@ impl SetupCtx<'_> {
         clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w - p.y);
         clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w + p.y);
         if poly.len() < 3 {
-            return (None, Vec::new());
+            return Ok((None, Vec::new()));
         }
         // Clipping bounds `|x|, |y| <= G w` and `w >= znear` exactly, but not
         // in f32: a vertex interpolated onto the near plane can round to a
@@ -302,15 +339,15 @@ impl SetupCtx<'_> {
         // coordinates some 1e7 times `znear`), whose `1 / w` is infinite or
         // meaningless and whose NDC is far outside the band, which overflowed
         // the rasterizer's i64 edge functions (found by fuzzing). f32 cannot
-        // place such a vertex, so the triangle is dropped (a loss of coverage
-        // confined to those cases). Otherwise NDC is clamped to the band,
+        // place such a vertex: the triangle is reported (`unplaceable`) and
+        // the render refused, never drawn without it. Otherwise NDC is clamped to the band,
         // which moves only vertices that rounding put outside it, all off
         // screen, so it changes no coverage.
-        if poly
+        if let Some(v) = poly
             .iter()
-            .any(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
+            .find(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
         {
-            return (None, Vec::new());
+            return Err(v.p.w);
         }
         let (w, h) = (self.width as f32, self.height as f32);
         // Viewport transform: NDC y up to framebuffer y down, pixel units.
@@ -355,10 +392,10 @@ impl SetupCtx<'_> {
             });
         }
         let Some(front) = facing else {
-            return (None, Vec::new());
+            return Ok((None, Vec::new()));
         };
         if subs.is_empty() {
-            return (None, Vec::new());
+            return Ok((None, Vec::new()));
         }
         let flipped = !front;
         let sign = if flipped { -1.0 } else { 1.0 };
@@ -409,7 +446,7 @@ impl SetupCtx<'_> {
                 ShadingMode::Phong => Lighting::PerFragment,
             }
         };
-        (
+        Ok((
             Some(Triangle {
                 mesh: mi,
                 verts: idx,
@@ -418,6 +455,6 @@ impl SetupCtx<'_> {
                 lighting,
             }),
             subs,
-        )
+        ))
     }
 }

@@ -180,8 +180,8 @@ impl GpuRenderer {
 
     /// The features the shaders need for `scene` with `opts`: the variant a
     /// render compiles (or finds cached).
-    pub fn shader_features(scene: &Scene, opts: &RenderOptions) -> ShaderFeatures {
-        SceneData::new(scene, opts).features
+    pub fn shader_features(scene: &Scene) -> ShaderFeatures {
+        ShaderFeatures::of_scene(scene)
     }
 
     /// Lowers the largest A-buffer fragment buffer (bytes; at least one
@@ -211,6 +211,9 @@ impl GpuRenderer {
                 ),
             });
         }
+        // The scene's shader variant, compiled on first use: a one-time
+        // cost, outside the frame's wall time.
+        self.pipelines_for(&ShaderFeatures::of_scene(scene))?;
         let start = Instant::now();
         if opts.strategy == Strategy::Auto {
             // The analysis runs on the CPU rasterizer (it shades nothing);

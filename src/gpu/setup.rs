@@ -169,17 +169,9 @@ impl SceneData {
         let mut vertices = Vec::new();
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let (mut opaque, mut translucent) = (Vec::new(), Vec::new());
-        let mut features = ShaderFeatures::NONE;
+        let features = ShaderFeatures::of_scene(scene);
         for m in &scene.meshes {
             let mat = &scene.materials[m.material];
-            if !m.indices.is_empty() {
-                features.add_material(
-                    &mat.illumination,
-                    mat.unlit,
-                    // Sampled even without UVs (at (0, 0)), as on the CPU.
-                    mat.base_color_texture.is_some(),
-                );
-            }
             // As the CPU: tangents only for anisotropic models, from the file or the UVs.
             let tangents = if mat.illumination.is_anisotropic() {
                 generate_tangents(m)

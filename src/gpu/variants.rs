@@ -21,7 +21,7 @@
 //! is really absent from what the driver compiles: a test reads the
 //! generated source.
 
-use crate::scene::Illumination;
+use crate::scene::{Illumination, Scene};
 use std::fmt;
 
 /// What a scene's shaders need. `ShaderFeatures::ALL` is the full module.
@@ -67,6 +67,21 @@ impl ShaderFeatures {
         "lighting",
         "textures",
     ];
+
+    /// What `scene` needs: the materials of its meshes that have triangles.
+    pub fn of_scene(scene: &Scene) -> ShaderFeatures {
+        let mut f = ShaderFeatures::NONE;
+        for m in scene.meshes.iter().filter(|m| !m.indices.is_empty()) {
+            let mat = &scene.materials[m.material];
+            // Sampled even without UVs (at (0, 0)), as on the CPU.
+            f.add_material(
+                &mat.illumination,
+                mat.unlit,
+                mat.base_color_texture.is_some(),
+            );
+        }
+        f
+    }
 
     /// Adds what one drawn material needs.
     pub fn add_material(&mut self, illumination: &Illumination, unlit: bool, textured: bool) {

@@ -182,6 +182,7 @@ pub fn analyze(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
         }
     }
     let prep = Prepared::new(scene, opts.width, opts.height, opts.shading);
+    prep.check_placeable()?;
     let c = census(&prep);
     let covered: u64 = c.histogram.iter().skip(1).sum();
     let max = c.histogram.len().saturating_sub(1) as u32;
