@@ -23,7 +23,7 @@
 #![cfg(feature = "gpu")]
 
 use glam::{Vec2, Vec3, Vec4};
-use oit::gpu::layout::ConformanceCase;
+use oit::gpu::layout::{ConformanceCase, BYTES_PER_FRAGMENT};
 use oit::gpu::{conformance, GpuRenderer};
 use oit::scene::{
     AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode, Texture, Wrap,
@@ -543,17 +543,17 @@ fn abuffer_tiles_instead_of_dropping() {
     assert_eq!(total, 16 * 128 * 128);
     // A fragment buffer of a seventh of the frame's fragments: at least seven tiles.
     let mut small = GpuRenderer::new().expect("an adapter exists");
-    small.set_fragment_buffer_limit(total / 7 * 32);
+    small.set_fragment_buffer_limit(total / 7 * BYTES_PER_FRAGMENT);
     let g = small.render(&scene, &o).expect("tiled A-buffer");
     assert_eq!(g.stats.fragments, total, "fragment counts");
     assert!(
-        g.stats.peak_bytes < total * 32,
+        g.stats.peak_bytes < total * BYTES_PER_FRAGMENT,
         "the fragment buffer was not limited: {} bytes",
         g.stats.peak_bytes
     );
     assert_close("deep abuffer tiled", &cpu, &g);
     // And a limit of one pixel's fragments: row runs of a few pixels each.
-    small.set_fragment_buffer_limit(16 * 32 * 40);
+    small.set_fragment_buffer_limit(16 * BYTES_PER_FRAGMENT * 40);
     let g = small
         .render(
             &scene,
@@ -575,7 +575,7 @@ fn abuffer_tiles_instead_of_dropping() {
     assert_close("deep abuffer tiny tiles", &cpu, &g);
     // The memory budget also tiles, where the CPU would refuse.
     let budget = tweak(o.clone(), |o| {
-        o.max_memory = 128 * 128 * 64 + total * 32 / 3;
+        o.max_memory = 128 * 128 * 64 + total * BYTES_PER_FRAGMENT / 3;
     });
     let g = gpu()
         .unwrap()

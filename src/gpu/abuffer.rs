@@ -10,14 +10,21 @@
 //!    storage. A frame that fits is one tile. Only a single pixel deeper
 //!    than a whole buffer is an error (`OutOfMemory`); nothing is dropped.
 //! 3. Per tile: per-pixel offsets (a prefix sum on the host), a store pass
-//!    scissored to the tile that shades and appends every fragment, and a
-//!    compute pass that sorts each pixel by (depth, primitive id) and
-//!    composites front to back.
+//!    scissored to the tile that appends every fragment's key, a compute
+//!    pass that sorts each pixel's keys by (depth, primitive id), and
+//!    compute passes that shade and composite them front to back,
+//!    [`RESOLVE_CHUNK`] fragments per pixel per pass (see
+//!    `shaders/abuffer.wgsl` for why), as many passes as the tile's deepest
+//!    pixel needs.
 //!
-//! Storage: a whole [`Fragment`](crate::Fragment) (32 bytes) per fragment,
-//! since fragments are shaded when stored; the CPU stores 8-byte keys and
-//! shades after sorting. Packing colour and opacity to reach 12 bytes is
-//! not done yet.
+//! Storage: one 8-byte key (depth bits, primitive id) per fragment
+//! ([`BYTES_PER_FRAGMENT`]), as on the CPU. The resolve rebuilds each
+//! fragment's shader input from its key and pixel (`shaders/refragment.wgsl`:
+//! the CPU's clipping and interpolation weights, the vertex stage's
+//! lighting) and shades it after sorting, so only fragments in front of
+//! zero transmittance are shaded. The alternative, shading in the store
+//! pass and keeping the shaded [`Fragment`](crate::Fragment), took 32
+//! bytes per fragment.
 
 use super::layout::{TileRect, BYTES_PER_FRAGMENT};
 use super::opaque::{draw_pass, OpaqueTargets};
@@ -28,6 +35,15 @@ use crate::frame::RenderStats;
 /// Bytes of per-pixel storage besides fragments: counts, cursor, offsets,
 /// the output pixel and the opaque pass's colour, key and depth targets.
 pub const BYTES_PER_PIXEL: u64 = 4 + 4 + 4 + 16 + 16 + 8 + 4;
+
+/// Fragments of each pixel one resolve pass composites (`RESOLVE_CHUNK` in
+/// `shaders/abuffer.wgsl`).
+pub const RESOLVE_CHUNK: u32 = 256;
+
+/// Bytes per pixel of the resolve's accumulator (colour and transmittance,
+/// two `vec4`), kept between passes; allocated only when some pixel has
+/// more than [`RESOLVE_CHUNK`] fragments.
+pub const BYTES_PER_ACCUMULATOR: u64 = 32;
 
 /// A tile and the fragments in it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -149,7 +165,9 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
     let deepest = counts.iter().copied().max().unwrap_or(0);
 
     // 2. Plan tiles.
-    let per_pixel = BYTES_PER_PIXEL * n as u64;
+    let chunked = deepest > RESOLVE_CHUNK;
+    let per_pixel_bytes = BYTES_PER_PIXEL + if chunked { BYTES_PER_ACCUMULATOR } else { 0 };
+    let per_pixel = per_pixel_bytes * n as u64;
     let cap_bytes = ctx
         .r
         .fragment_buffer_limit
@@ -161,7 +179,9 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
         budget: ctx.max_memory.min(ctx.r.fragment_buffer_limit + per_pixel),
     })?;
     let largest = tiles.iter().map(|t| t.fragments).max().unwrap_or(0);
-    let fragments = ctx.storage("oit fragments", largest.max(1) * BYTES_PER_FRAGMENT);
+    let fragments = ctx.storage("oit fragment keys", largest.max(1) * BYTES_PER_FRAGMENT);
+    let accums =
+        chunked.then(|| ctx.storage("oit abuffer accumulators", n as u64 * BYTES_PER_ACCUMULATOR));
 
     // 3. Store and resolve each tile.
     for t in &tiles {
@@ -171,11 +191,13 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
         }
         let tn = (r.width * r.height) as usize;
         let mut offsets = Vec::with_capacity(tn + 1);
-        let mut sum = 0u32;
+        let (mut sum, mut tile_deepest) = (0u32, 0u32);
         offsets.push(0u32);
         for y in r.y0..r.y0 + r.height {
             for x in r.x0..r.x0 + r.width {
-                sum += counts[(y * w + x) as usize];
+                let c = counts[(y * w + x) as usize];
+                sum += c;
+                tile_deepest = tile_deepest.max(c);
                 offsets.push(sum);
             }
         }
@@ -192,6 +214,7 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
             offsets: Some(&offsets_buf),
             fragments: Some(&fragments),
             out_pixels: Some(&out),
+            accums: accums.as_ref(),
             ..Default::default()
         }
         .build(ctx, opaque);
@@ -208,12 +231,17 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
                 Some((r.x0, r.y0, r.width, r.height)),
             );
         }
-        {
+        // Sort, then composite in chunks, each a pass of its own so that
+        // each sees the previous one's storage writes.
+        let chunks = tile_deepest.div_ceil(RESOLVE_CHUNK).max(1);
+        let passes = std::iter::once(("oit abuffer sort", &p.abuffer_sort))
+            .chain((0..chunks).map(|_| ("oit abuffer resolve", &p.abuffer_resolve)));
+        for (label, pipeline) in passes {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("oit abuffer resolve"),
+                label: Some(label),
                 timestamp_writes: ctx.timer.compute(),
             });
-            pass.set_pipeline(&p.abuffer_resolve);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &ctx.scene_group, &[]);
             pass.set_bind_group(1, &group, &[]);
             let (gx, gy) = ctx.groups(tn as u32);
@@ -234,6 +262,12 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resolve_chunk_matches_the_shader() {
+        let wgsl = include_str!("shaders/abuffer.wgsl");
+        assert!(wgsl.contains(&format!("const RESOLVE_CHUNK: u32 = {RESOLVE_CHUNK}u;")));
+    }
 
     #[test]
     fn tiles_cover_the_frame_and_respect_the_cap() {

@@ -5,7 +5,8 @@
 //! member's offset against these definitions, so the two cannot drift.
 //!
 //! [`Fragment`](crate::Fragment) itself is shared as is (32 bytes: colour,
-//! depth, opacity, primitive id).
+//! depth, opacity, primitive id), as the shaders' value type; no buffer
+//! holds it: the A-buffer stores 8-byte keys ([`BYTES_PER_FRAGMENT`]).
 
 use bytemuck::{Pod, Zeroable};
 
@@ -209,8 +210,10 @@ pub mod counter {
     pub const COUNT: usize = 4;
 }
 
-/// Bytes of storage per A-buffer fragment on the GPU (a whole [`Fragment`](crate::Fragment)).
-pub const BYTES_PER_FRAGMENT: u64 = std::mem::size_of::<crate::Fragment>() as u64;
+/// Bytes of storage per A-buffer fragment on the GPU: one (depth bits,
+/// primitive id) key, `frag_keys: array<vec2<u32>>` in WGSL; the fragment
+/// is shaded from it after sorting, as on the CPU.
+pub const BYTES_PER_FRAGMENT: u64 = std::mem::size_of::<[u32; 2]>() as u64;
 
 /// The shared WGSL declarations.
 pub const LAYOUT_WGSL: &str = include_str!("shaders/layout.wgsl");
@@ -332,5 +335,13 @@ mod tests {
             checked += 1;
         }
         assert_eq!(checked, 9);
+    }
+
+    #[test]
+    fn abuffer_keys_take_what_the_cpu_takes() {
+        assert_eq!(
+            BYTES_PER_FRAGMENT,
+            crate::composite::abuffer::BYTES_PER_FRAGMENT
+        );
     }
 }

@@ -525,7 +525,7 @@ pub struct Group1<'b> {
     pub counts: Option<&'b wgpu::Buffer>,
     /// Binding 4.
     pub offsets: Option<&'b wgpu::Buffer>,
-    /// Binding 5.
+    /// Binding 5: the A-buffer's keys.
     pub fragments: Option<&'b wgpu::Buffer>,
     /// Binding 6.
     pub out_pixels: Option<&'b wgpu::Buffer>,
@@ -535,8 +535,8 @@ pub struct Group1<'b> {
     pub peel_bound: Option<&'b wgpu::Buffer>,
     /// Binding 9.
     pub peel_nearest: Option<&'b wgpu::Buffer>,
-    /// Binding 10.
-    pub peel_acc: Option<&'b wgpu::Buffer>,
+    /// Binding 10: per-pixel accumulators (peeling; the A-buffer's chunked resolve).
+    pub accums: Option<&'b wgpu::Buffer>,
 }
 
 impl Group1<'_> {
@@ -557,7 +557,7 @@ impl Group1<'_> {
             self.counters,
             self.peel_bound,
             self.peel_nearest,
-            self.peel_acc,
+            self.accums,
         ];
         let dummies: Vec<Option<wgpu::Buffer>> = slots
             .iter()

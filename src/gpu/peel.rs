@@ -53,7 +53,7 @@ pub fn run(
         counters: Some(&counters),
         peel_bound: Some(&bound),
         peel_nearest: Some(&nearest),
-        peel_acc: Some(&acc),
+        accums: Some(&acc),
         ..Default::default()
     }
     .build(ctx, opaque);

@@ -15,7 +15,7 @@
 use wgpu::*;
 
 /// The WGSL sources, in concatenation order.
-pub const SOURCES: [&str; 12] = [
+pub const SOURCES: [&str; 13] = [
     include_str!("shaders/layout.wgsl"),
     include_str!("shaders/interpolate.wgsl"),
     include_str!("shaders/opacity.wgsl"),
@@ -24,6 +24,7 @@ pub const SOURCES: [&str; 12] = [
     include_str!("shaders/composite.wgsl"),
     include_str!("shaders/vertex.wgsl"),
     include_str!("shaders/shade.wgsl"),
+    include_str!("shaders/refragment.wgsl"),
     include_str!("shaders/opaque.wgsl"),
     include_str!("shaders/abuffer.wgsl"),
     include_str!("shaders/peel.wgsl"),
@@ -86,7 +87,9 @@ pub struct Pipelines {
     pub abuffer_count: RenderPipeline,
     /// A-buffer store pass.
     pub abuffer_store: RenderPipeline,
-    /// A-buffer resolve.
+    /// A-buffer per-pixel sort.
+    pub abuffer_sort: ComputePipeline,
+    /// A-buffer resolve (one chunk of each pixel's fragments).
     pub abuffer_resolve: ComputePipeline,
     /// Peel state initialisation.
     pub peel_init: ComputePipeline,
@@ -323,6 +326,7 @@ impl Pipelines {
             opaque_count: render("oit opaque count", &l01, "fs_opaque_count", &dummy, None),
             abuffer_count: render("oit abuffer count", &l01, "fs_abuffer_count", &dummy, None),
             abuffer_store: render("oit abuffer store", &l01, "fs_abuffer_store", &dummy, None),
+            abuffer_sort: compute("oit abuffer sort", &l01, "cs_abuffer_sort"),
             abuffer_resolve: compute("oit abuffer resolve", &l01, "cs_abuffer_resolve"),
             peel_init: compute("oit peel init", &l01, "cs_peel_init"),
             peel_reset: compute("oit peel reset", &l01, "cs_peel_reset"),

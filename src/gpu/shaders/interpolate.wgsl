@@ -1,7 +1,9 @@
 // interpolate.wgsl: mirrors src/shading/interpolate.rs function by function.
 //
-// `barycentric` and `perspective_correct` have no WGSL twin: the hardware
-// rasterizer produces both weight sets. The vertex stage (vertex.wgsl) emits
+// `barycentric` has no WGSL twin: for the passes that shade as they draw,
+// the hardware rasterizer produces both weight sets (the A-buffer's resolve
+// computes them itself, with `perspective_correct`, in refragment.wgsl).
+// The vertex stage (vertex.wgsl) emits
 // the unit barycentrics of the original triangle twice, once perspective
 // interpolated (the CPU's `Weights::persp`) and once `@interpolate(linear)`
 // (the CPU's `Weights::screen`); clipping keeps them relative to the

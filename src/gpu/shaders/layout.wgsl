@@ -78,6 +78,8 @@ struct GpuTexture {
     pad2: u32,
 }
 
+// A shaded fragment, as a value between functions; no buffer holds one
+// (the A-buffer stores `frag_keys` and shades after sorting).
 struct Fragment {
     color: vec3<f32>,
     depth: f32,
@@ -112,12 +114,15 @@ const COUNTER_OPAQUE: u32 = 3u;
 @group(1) @binding(2) var<uniform> tile: TileRect;
 @group(1) @binding(3) var<storage, read_write> counts: array<atomic<u32>>;
 @group(1) @binding(4) var<storage, read> offsets: array<u32>;
-@group(1) @binding(5) var<storage, read_write> fragments: array<Fragment>;
+// The A-buffer's keys, (depth bits, primitive id) as `sort_key` makes them.
+@group(1) @binding(5) var<storage, read_write> frag_keys: array<vec2<u32>>;
 @group(1) @binding(6) var<storage, read_write> out_pixels: array<vec4<f32>>;
 @group(1) @binding(7) var<storage, read_write> counters: array<atomic<u32>>;
 @group(1) @binding(8) var<storage, read_write> peel_bound: array<vec2<u32>>;
 @group(1) @binding(9) var<storage, read_write> peel_nearest: array<atomic<u32>>;
-@group(1) @binding(10) var<storage, read_write> peel_acc: array<vec4<f32>>;
+// Per-pixel accumulators (colour, transmittance): peeling's, and the
+// A-buffer resolve's between chunks.
+@group(1) @binding(10) var<storage, read_write> accums: array<vec4<f32>>;
 
 // One case of the WGSL shading conformance test (src/gpu/conformance.rs).
 struct ConformanceCase {

@@ -19,8 +19,8 @@ fn cs_peel_init(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     peel_bound[i] = vec2<u32>(0u, 0u);
-    peel_acc[2u * i] = vec4<f32>(0.0);
-    peel_acc[2u * i + 1u] = vec4<f32>(1.0, 1.0, 1.0, 0.0);
+    accums[2u * i] = vec4<f32>(0.0);
+    accums[2u * i + 1u] = vec4<f32>(1.0, 1.0, 1.0, 0.0);
 }
 
 @compute @workgroup_size(64)
@@ -66,11 +66,11 @@ fn fs_peel_composite(in: VsOut, @builtin(front_facing) front: bool) -> @location
     if !culled(in, front) && all(key == nearest) {
         atomicAdd(&counters[COUNTER_PEELED], 1u);
         peel_bound[p] = next_bound(key);
-        var acc = Accum(peel_acc[2u * p].xyz, peel_acc[2u * p + 1u].xyz);
+        var acc = Accum(accums[2u * p].xyz, accums[2u * p + 1u].xyz);
         if !accum_is_opaque(acc) {
             acc = under(acc, shade(in));
-            peel_acc[2u * p] = vec4<f32>(acc.color, 0.0);
-            peel_acc[2u * p + 1u] = vec4<f32>(acc.transmittance, 0.0);
+            accums[2u * p] = vec4<f32>(acc.color, 0.0);
+            accums[2u * p + 1u] = vec4<f32>(acc.transmittance, 0.0);
         }
     }
     return vec4<f32>(0.0);
@@ -82,7 +82,7 @@ fn cs_peel_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     if i >= globals.width * globals.height {
         return;
     }
-    let acc = Accum(peel_acc[2u * i].xyz, peel_acc[2u * i + 1u].xyz);
+    let acc = Accum(accums[2u * i].xyz, accums[2u * i + 1u].xyz);
     let base = textureLoad(opaque_color, vec2<i32>(i32(i % globals.width), i32(i / globals.width)), 0);
     out_pixels[i] = finish(acc, base);
 }

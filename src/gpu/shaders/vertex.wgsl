@@ -4,7 +4,10 @@
 // vertices from storage, so it knows the face normal and the facing (the
 // sign of det[x y w] of the clip-space vertices: the orientation of the
 // visible part of the triangle, clipped or not) and can light flat and
-// Gouraud triangles exactly as the CPU's triangle setup does.
+// Gouraud triangles exactly as the CPU's triangle setup does. The lighting
+// is in functions of the triangle (`flat_lighting`, `gouraud_lighting`) that
+// the A-buffer's resolve calls too, when it re-shades a stored key
+// (refragment.wgsl).
 
 struct VsOut {
     @builtin(position) position: vec4<f32>,
@@ -38,25 +41,61 @@ fn unit3(k: u32) -> vec3<f32> {
     return vec3<f32>(select(0.0, 1.0, k == 0u), select(0.0, 1.0, k == 1u), select(0.0, 1.0, k == 2u));
 }
 
+// The clip-space positions of a triangle's vertices.
+struct ClipTri {
+    c0: vec4<f32>,
+    c1: vec4<f32>,
+    c2: vec4<f32>,
+}
+
+fn clip_tri(tri: GpuTriangle) -> ClipTri {
+    return ClipTri(
+        globals.view_proj * vec4<f32>(vertices[tri.v0].position.xyz, 1.0),
+        globals.view_proj * vec4<f32>(vertices[tri.v1].position.xyz, 1.0),
+        globals.view_proj * vec4<f32>(vertices[tri.v2].position.xyz, 1.0),
+    );
+}
+
+// Whether the back face is shown (the CPU's `!front`): det[x y w] < 0.
+fn is_flipped(c: ClipTri) -> bool {
+    return dot(c.c0.xyw, cross(c.c1.xyw, c.c2.xyw)) < 0.0;
+}
+
+// The CPU's `Lighting::Flat`: lit once at the centroid with the face normal.
+fn flat_lighting(m: GpuMaterial, tri: GpuTriangle, face: vec3<f32>) -> Reflectance {
+    let c = (vertices[tri.v0].position.xyz + vertices[tri.v1].position.xyz + vertices[tri.v2].position.xyz) / 3.0;
+    let v = try_normalize(globals.eye.xyz - c, face);
+    let fr = tangent_frame(face, orthonormal_tangent(face), 1.0);
+    return illuminate(m, c, face, fr.t, fr.b, v);
+}
+
+// The CPU's `Lighting::Gouraud[corner]`: lit at the vertex with its normal
+// (flipped with the face, renormalised, the face normal when it cannot be).
+fn gouraud_lighting(m: GpuMaterial, tri: GpuTriangle, corner: u32, face: vec3<f32>, flipped: bool) -> Reflectance {
+    let vert = vertices[pick3_u32(corner, tri.v0, tri.v1, tri.v2)];
+    let pos = vert.position.xyz;
+    let n = try_normalize(vert.normal.xyz * select(1.0, -1.0, flipped), face);
+    let v = try_normalize(globals.eye.xyz - pos, n);
+    var fr: TangentFrame;
+    if (tri.flags & FLAG_TANGENTS) != 0u {
+        fr = tangent_frame(n, vert.tangent.xyz, vert.tangent.w);
+    } else {
+        fr = tangent_frame(n, orthonormal_tangent(n), 1.0);
+    }
+    return illuminate(m, pos, n, fr.t, fr.b, v);
+}
+
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
     let prim = draw_order[vi / 3u];
     let corner = vi % 3u;
     let tri = triangles[prim];
     let m = materials[tri.material];
-    let p0 = vertices[tri.v0].position.xyz;
-    let p1 = vertices[tri.v1].position.xyz;
-    let p2 = vertices[tri.v2].position.xyz;
-    let c0 = globals.view_proj * vec4<f32>(p0, 1.0);
-    let c1 = globals.view_proj * vec4<f32>(p1, 1.0);
-    let c2 = globals.view_proj * vec4<f32>(p2, 1.0);
-    let det = dot(c0.xyw, cross(c1.xyw, c2.xyw));
-    let flipped = det < 0.0;
-    let sign = select(1.0, -1.0, flipped);
-    let face = try_normalize(cross(p1 - p0, p2 - p0), vec3<f32>(0.0, 0.0, 1.0)) * sign;
+    let c = clip_tri(tri);
+    let flipped = is_flipped(c);
 
     var out: VsOut;
-    out.position = select(select(c2, c1, corner == 1u), c0, corner == 0u);
+    out.position = select(select(c.c2, c.c1, corner == 1u), c.c0, corner == 0u);
     out.bary = unit3(corner);
     out.bary_screen = unit3(corner);
     out.prim = prim;
@@ -69,26 +108,12 @@ fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
         return out;
     }
     let mode = shading_mode(m);
-    let eye = globals.eye.xyz;
     if mode == 0u {
-        let c = (p0 + p1 + p2) / 3.0;
-        let v = try_normalize(eye - c, face);
-        let fr = tangent_frame(face, orthonormal_tangent(face), 1.0);
-        let r = illuminate(m, c, face, fr.t, fr.b, v);
+        let r = flat_lighting(m, tri, face_normal(tri, flipped));
         out.flat_diffuse = r.diffuse;
         out.flat_specular = r.specular;
     } else if mode == 1u {
-        let vert = vertices[pick3_u32(corner, tri.v0, tri.v1, tri.v2)];
-        let pos = vert.position.xyz;
-        let n = vert.normal.xyz * sign;
-        let v = try_normalize(eye - pos, n);
-        var fr: TangentFrame;
-        if (tri.flags & FLAG_TANGENTS) != 0u {
-            fr = tangent_frame(n, vert.tangent.xyz, vert.tangent.w);
-        } else {
-            fr = tangent_frame(n, orthonormal_tangent(n), 1.0);
-        }
-        let r = illuminate(m, pos, n, fr.t, fr.b, v);
+        let r = gouraud_lighting(m, tri, corner, face_normal(tri, flipped), flipped);
         out.gouraud_diffuse = r.diffuse;
         out.gouraud_specular = r.specular;
     }
