@@ -493,6 +493,112 @@ fn strategies_agree_linear_grazing_and_overrides() {
     }
 }
 
+// ---- clipped triangles: the A-buffer re-shades them as the CPU clips them ----
+
+/// Three translucent triangles with per-vertex colours and normals, each
+/// clipped by the CPU's setup: one crossing the near plane (a vertex behind
+/// the eye), one crossing the far plane, one reaching past the guard band.
+fn clipped_scene() -> Scene {
+    let colors = vec![
+        Vec4::new(1.0, 0.1, 0.1, 1.0),
+        Vec4::new(0.1, 1.0, 0.1, 1.0),
+        Vec4::new(0.1, 0.1, 1.0, 1.0),
+    ];
+    let normals = vec![Vec3::Z, Vec3::new(0.6, 0.0, 0.8), Vec3::new(0.0, 0.6, 0.8)];
+    let tri = |name: &str, p: [Vec3; 3], material: usize| Mesh {
+        name: name.into(),
+        positions: p.to_vec(),
+        normals: normals.clone(),
+        colors: Some(colors.clone()),
+        uvs: Some(vec![Vec2::ZERO, Vec2::X, Vec2::Y]),
+        indices: vec![[0, 1, 2]],
+        material,
+        ..Default::default()
+    };
+    let m = |name: &str| {
+        mat(name, Vec4::new(1.0, 1.0, 1.0, 0.5), |m| {
+            m.shading = ShadingMode::Gouraud;
+            m.double_sided = true;
+        })
+    };
+    Scene {
+        name: "clipped".into(),
+        meshes: vec![
+            tri(
+                "near",
+                [
+                    Vec3::new(-1.5, -1.0, -3.0),
+                    Vec3::new(1.5, -1.0, -3.0),
+                    Vec3::new(0.3, 0.8, 1.0),
+                ],
+                0,
+            ),
+            tri(
+                "far",
+                [
+                    Vec3::new(-3.0, -2.0, -4.0),
+                    Vec3::new(3.0, -2.0, -4.0),
+                    Vec3::new(0.0, 2.0, -30.0),
+                ],
+                1,
+            ),
+            tri(
+                "guard band",
+                [
+                    Vec3::new(-40.0, -1.2, -2.5),
+                    Vec3::new(40.0, -1.5, -2.6),
+                    Vec3::new(0.0, 30.0, -6.0),
+                ],
+                2,
+            ),
+        ],
+        materials: vec![m("near"), m("far"), m("guard band")],
+        camera: Some(Camera {
+            eye: Vec3::ZERO,
+            target: -Vec3::Z,
+            up: Vec3::Y,
+            yfov: 0.8,
+            znear: 0.5,
+            zfar: 10.0,
+        }),
+        ..Default::default()
+    }
+}
+
+/// The A-buffer rebuilds barycentrics from the key (clipping as the CPU
+/// does, with its screen weights per piece), so it is held to the usual
+/// tolerance; the strategies that shade as they draw take the hardware's
+/// interpolation, whose screen-affine weights on clipped pieces differ, and
+/// are only printed. Measured on lavapipe (llvmpipe, LLVM 15) at 128x128:
+/// A-buffer RMSE 1.9e-8 (Gouraud) and 2.1e-7 (Phong), no pixel > 1/255;
+/// peel RMSE 1.3e-1 with 14515 pixels > 1/255 (Gouraud), 3.0e-6 (Phong).
+#[test]
+fn abuffer_reshades_clipped_triangles_as_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    let scene = clipped_scene();
+    for mode in [None, Some(ShadingMode::Phong)] {
+        let base = tweak(opts(Strategy::ABuffer, Backend::Gpu), |o| o.shading = mode);
+        for s in [Strategy::ABuffer, Strategy::Peel { max_layers: None }] {
+            let o = tweak(base.clone(), |o| o.strategy = s);
+            let cpu = cpu_full(&scene, &o);
+            let g = render(&scene, &o);
+            let what = format!("clipped {} {s}", mode.map_or("gouraud", |m| m.name()));
+            if s == Strategy::ABuffer {
+                assert_close(&what, &cpu, &g);
+                assert_eq!(cpu.stats.fragments, g.stats.fragments, "{what}");
+            } else {
+                let d = diff(&cpu, &g);
+                println!(
+                    "{what} (hardware interpolation, not asserted): RMSE {:.2e}, {} pixels > 1/255, max {:.3e}",
+                    d.rmse, d.bad_pixels, d.max
+                );
+            }
+        }
+    }
+}
+
 // ---- test 4: the A-buffer never drops a fragment ----
 
 #[test]
@@ -1098,8 +1204,9 @@ fn strategies_agree_on_gltf_files() {
 
 /// AlphaBlendModeTest does NOT meet the tolerance yet, and this test
 /// says so with the bound it does meet. Measured on lavapipe at 128x128:
-/// RMSE 8.1e-3 and 0.6% of pixels above 1/255 (at 384x384: RMSE 3.4e-3,
-/// 0.12%). Two causes: (1) its textures (1024-texel JPEG text on the bed)
+/// RMSE 8.1e-3 and 0.5% of pixels (79) above 1/255; 0.6% (104) while the
+/// A-buffer shaded in its store pass, before it re-shaded from keys (at
+/// 384x384, then: RMSE 3.4e-3, 0.12%). Two causes: (1) its textures (1024-texel JPEG text on the bed)
 /// are minified about 8x without mipmaps, so sub-texel differences of the
 /// interpolated UVs between the two rasterizers show as a few 1/255 steps
 /// on high-contrast texels; (2) one or two pixels on mesh edges are covered

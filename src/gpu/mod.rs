@@ -3,7 +3,9 @@
 //! Mirrors the CPU back end stage by stage: [`setup`] flattens the scene
 //! (the host half of `cpu/setup.rs`), `shaders/vertex.wgsl` is the vertex
 //! stage, the hardware rasterizer replaces `cpu/raster.rs` (same 8
-//! sub-pixel bits and top-left rule on lavapipe), `shaders/shade.wgsl` is
+//! sub-pixel bits and top-left rule on lavapipe; the A-buffer's resolve,
+//! which shades from stored keys, recomputes the CPU's clipping and
+//! weights in `shaders/refragment.wgsl`), `shaders/shade.wgsl` is
 //! the shared fragment stage, [`opaque`] is the opaque pass every strategy
 //! shares, and [`abuffer`], [`peel`] and [`painter`] drive the strategies.
 //!

@@ -130,8 +130,8 @@ struct PixelWeights {
     screen: vec3<f32>,
 }
 
-// shade.rs `weights` of triangle `c` at the centre of pixel (x, y).
-fn pixel_weights(c: ClipTri, x: u32, y: u32) -> PixelWeights {
+// The unclipped triangle as a polygon.
+fn whole_triangle(c: ClipTri) -> ClipPoly {
     var poly: ClipPoly;
     poly.n = 3u;
     poly.p[0] = c.c0;
@@ -140,48 +140,46 @@ fn pixel_weights(c: ClipTri, x: u32, y: u32) -> PixelWeights {
     poly.lambda[0] = vec3<f32>(1.0, 0.0, 0.0);
     poly.lambda[1] = vec3<f32>(0.0, 1.0, 0.0);
     poly.lambda[2] = vec3<f32>(0.0, 0.0, 1.0);
+    return poly;
+}
+
+// shade.rs `weights` of triangle `c` at the centre of pixel (x, y).
+fn pixel_weights(c: ClipTri, x: u32, y: u32) -> PixelWeights {
+    var poly = whole_triangle(c);
     if !(inside_all_planes(c.c0) && inside_all_planes(c.c1) && inside_all_planes(c.c2)) {
         for (var k = 0u; k < 6u; k++) {
             clip_polygon(&poly, k);
         }
     }
+    if poly.n < 3u {
+        // The CPU drops such a triangle; the hardware drew this fragment of
+        // it (a sliver at f32's limits): weights of the whole triangle.
+        poly = whole_triangle(c);
+    }
     let centre = vec2<f32>(f32(x) * 256.0 + 128.0, f32(y) * 256.0 + 128.0);
     var best_s = vec3<f32>(1.0 / 3.0);
     var best_k = 1u;
     var best_min = -1e30;
-    if poly.n >= 3u {
-        let v0 = to_screen(poly.p[0]);
-        for (var k = 1u; k + 1u < poly.n; k++) {
-            let v1 = to_screen(poly.p[k]);
-            let v2 = to_screen(poly.p[k + 1u]);
-            let area = edge_fn(v0.xy, v1.xy, v2.xy);
-            if area == 0.0 {
-                continue;
-            }
-            let inv = 1.0 / area;
-            let s = vec3<f32>(
-                edge_fn(v1.xy, v2.xy, centre) * inv,
-                edge_fn(v2.xy, v0.xy, centre) * inv,
-                edge_fn(v0.xy, v1.xy, centre) * inv,
-            );
-            let lo = min(s.x, min(s.y, s.z));
-            if lo > best_min {
-                best_min = lo;
-                best_s = s;
-                best_k = k;
-            }
+    let v0 = to_screen(poly.p[0]);
+    for (var k = 1u; k + 1u < poly.n; k++) {
+        let v1 = to_screen(poly.p[k]);
+        let v2 = to_screen(poly.p[k + 1u]);
+        let area = edge_fn(v0.xy, v1.xy, v2.xy);
+        if area == 0.0 {
+            continue;
         }
-    }
-    if poly.n < 3u {
-        // The CPU drops such a triangle; the hardware drew this fragment of
-        // it (a sliver at f32's limits): weights of the whole triangle.
-        poly.n = 3u;
-        poly.p[0] = c.c0;
-        poly.p[1] = c.c1;
-        poly.p[2] = c.c2;
-        poly.lambda[0] = vec3<f32>(1.0, 0.0, 0.0);
-        poly.lambda[1] = vec3<f32>(0.0, 1.0, 0.0);
-        poly.lambda[2] = vec3<f32>(0.0, 0.0, 1.0);
+        let inv = 1.0 / area;
+        let s = vec3<f32>(
+            edge_fn(v1.xy, v2.xy, centre) * inv,
+            edge_fn(v2.xy, v0.xy, centre) * inv,
+            edge_fn(v0.xy, v1.xy, centre) * inv,
+        );
+        let lo = min(s.x, min(s.y, s.z));
+        if lo > best_min {
+            best_min = lo;
+            best_s = s;
+            best_k = k;
+        }
     }
     let l0 = poly.lambda[0];
     let l1 = poly.lambda[best_k];
