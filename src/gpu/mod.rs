@@ -3,7 +3,9 @@
 //! Mirrors the CPU back end stage by stage: [`setup`] flattens the scene
 //! (the host half of `cpu/setup.rs`), `shaders/vertex.wgsl` is the vertex
 //! stage, the hardware rasterizer replaces `cpu/raster.rs` (same 8
-//! sub-pixel bits and top-left rule on lavapipe), `shaders/shade.wgsl` is
+//! sub-pixel bits and top-left rule on lavapipe; the A-buffer's resolve,
+//! which shades from stored keys, recomputes the CPU's clipping and
+//! weights in `shaders/refragment.wgsl`), `shaders/shade.wgsl` is
 //! the shared fragment stage, [`opaque`] is the opaque pass every strategy
 //! shares, and [`abuffer`], [`peel`] and [`painter`] drive the strategies.
 //!
@@ -582,7 +584,7 @@ pub struct Group1<'b> {
     pub counts: Option<&'b wgpu::Buffer>,
     /// Binding 4.
     pub offsets: Option<&'b wgpu::Buffer>,
-    /// Binding 5.
+    /// Binding 5: the A-buffer's keys.
     pub fragments: Option<&'b wgpu::Buffer>,
     /// Binding 6.
     pub out_pixels: Option<&'b wgpu::Buffer>,
@@ -592,8 +594,8 @@ pub struct Group1<'b> {
     pub peel_bound: Option<&'b wgpu::Buffer>,
     /// Binding 9.
     pub peel_nearest: Option<&'b wgpu::Buffer>,
-    /// Binding 10.
-    pub peel_acc: Option<&'b wgpu::Buffer>,
+    /// Binding 10: per-pixel accumulators (peeling; the A-buffer's chunked resolve).
+    pub accums: Option<&'b wgpu::Buffer>,
 }
 
 impl Group1<'_> {
@@ -614,7 +616,7 @@ impl Group1<'_> {
             self.counters,
             self.peel_bound,
             self.peel_nearest,
-            self.peel_acc,
+            self.accums,
         ];
         let dummies: Vec<Option<wgpu::Buffer>> = slots
             .iter()
