@@ -565,13 +565,15 @@ fn clipped_scene() -> Scene {
     }
 }
 
+/// Triangles crossing the near plane, the far plane and the guard band.
 /// The A-buffer rebuilds barycentrics from the key (clipping as the CPU
-/// does, with its screen weights per piece), so it is held to the usual
-/// tolerance; the strategies that shade as they draw take the hardware's
-/// interpolation, whose screen-affine weights on clipped pieces differ, and
-/// are only printed. Measured on lavapipe (llvmpipe, LLVM 15) at 128x128:
-/// A-buffer RMSE 1.9e-8 (Gouraud) and 2.1e-7 (Phong), no pixel > 1/255;
-/// peel RMSE 1.3e-1 with 14515 pixels > 1/255 (Gouraud), 3.0e-6 (Phong).
+/// does, with its screen weights per piece); the raster passes do the same
+/// for clipped Gouraud triangles (`raster_fragment` in refragment.wgsl),
+/// since the hardware's screen-affine weights on its own clipped pieces
+/// differ. Every strategy is held to the usual tolerance. Measured on
+/// lavapipe (llvmpipe, LLVM 15) at 128x128: A-buffer RMSE 1.9e-8 (Gouraud)
+/// and 2.1e-7 (Phong), no pixel > 1/255; peel with the hardware's
+/// interpolation was RMSE 1.3e-1, 14515 pixels > 1/255 (Gouraud).
 #[test]
 fn abuffer_reshades_clipped_triangles_as_the_cpu() {
     if gpu().is_none() {
@@ -580,21 +582,17 @@ fn abuffer_reshades_clipped_triangles_as_the_cpu() {
     let scene = clipped_scene();
     for mode in [None, Some(ShadingMode::Phong)] {
         let base = tweak(opts(Strategy::ABuffer, Backend::Gpu), |o| o.shading = mode);
-        for s in [Strategy::ABuffer, Strategy::Peel { max_layers: None }] {
+        // Every strategy: the raster passes rebuild a clipped Gouraud
+        // triangle's fragments as the A-buffer resolve does
+        // (`raster_fragment`); with the hardware's own interpolation peel
+        // measured RMSE 1.3e-1 here, 14,515 of 16,384 pixels off.
+        for s in STRATEGIES {
             let o = tweak(base.clone(), |o| o.strategy = s);
             let cpu = cpu_full(&scene, &o);
             let g = render(&scene, &o);
             let what = format!("clipped {} {s}", mode.map_or("gouraud", |m| m.name()));
-            if s == Strategy::ABuffer {
-                assert_close(&what, &cpu, &g);
-                assert_eq!(cpu.stats.fragments, g.stats.fragments, "{what}");
-            } else {
-                let d = diff(&cpu, &g);
-                println!(
-                    "{what} (hardware interpolation, not asserted): RMSE {:.2e}, {} pixels > 1/255, max {:.3e}",
-                    d.rmse, d.bad_pixels, d.max
-                );
-            }
+            assert_close(&what, &cpu, &g);
+            assert_eq!(cpu.stats.fragments, g.stats.fragments, "{what}");
         }
     }
 }

@@ -18,7 +18,7 @@ fn fs_opaque(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
     if m.alpha_mode == 1u && !alpha_test(m, alpha_at(in)) {
         discard;
     }
-    let f = shade(in);
+    let f = shade(raster_fragment(in));
     return OpaqueOut(vec4<f32>(f.color, 1.0), fragment_key(in));
 }
 

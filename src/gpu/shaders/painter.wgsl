@@ -15,7 +15,7 @@ fn fs_painter_color(in: VsOut, @builtin(front_facing) front: bool) -> @location(
     if culled(in, front) || !in_front_of_opaque(in) {
         discard;
     }
-    let f = shade(in);
+    let f = shade(raster_fragment(in));
     return vec4<f32>(f.color, f.opacity.x);
 }
 

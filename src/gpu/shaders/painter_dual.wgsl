@@ -13,6 +13,6 @@ fn fs_painter_dual(in: VsOut, @builtin(front_facing) front: bool) -> DualOut {
     if culled(in, front) || !in_front_of_opaque(in) {
         discard;
     }
-    let f = shade(in);
+    let f = shade(raster_fragment(in));
     return DualOut(vec4<f32>(f.color, 0.0), vec4<f32>(f.opacity, 0.0));
 }

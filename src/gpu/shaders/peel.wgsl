@@ -68,7 +68,7 @@ fn fs_peel_composite(in: VsOut, @builtin(front_facing) front: bool) -> @location
         peel_bound[p] = next_bound(key);
         var acc = Accum(accums[2u * p].xyz, accums[2u * p + 1u].xyz);
         if !accum_is_opaque(acc) {
-            acc = under(acc, shade(in));
+            acc = under(acc, shade(raster_fragment(in)));
             accums[2u * p] = vec4<f32>(acc.color, 0.0);
             accums[2u * p + 1u] = vec4<f32>(acc.transmittance, 0.0);
         }

@@ -225,3 +225,25 @@ fn refragment(key: vec2<u32>, x: u32, y: u32) -> VsOut {
     }
     return v;
 }
+
+// The fragment-stage input a raster pass (opaque, peel, painters) shades:
+// `in` itself, except for a lit Gouraud triangle that clipping cuts: the
+// hardware interpolates its screen-affine reflectance over its own clipped
+// polygon (its guard band is not the CPU's), which the CPU does not, so its
+// fragments are rebuilt as the A-buffer resolve rebuilds them. Perspective-
+// correct attributes need no such care: clipping leaves them exact.
+fn raster_fragment(in: VsOut) -> VsOut {
+    let tri = triangles[in.prim];
+    let m = materials[tri.material];
+    if m.unlit != 0u || shading_mode(m) != 1u {
+        return in;
+    }
+    let c = clip_tri(tri);
+    if inside_all_planes(c.c0) && inside_all_planes(c.c1) && inside_all_planes(c.c2) {
+        return in;
+    }
+    let p = pixel_of(in);
+    var r = refragment(fragment_key(in), p.x, p.y);
+    r.position = in.position;
+    return r;
+}
