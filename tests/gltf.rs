@@ -732,3 +732,43 @@ fn corrupted_duck_binary_chunk_never_panics() {
     // Flips in the indices (the first view) push indices out of range.
     assert!(failures > 0);
 }
+
+/// A sampler's minification filter decides whether a mip chain is built:
+/// absent and `*_MIPMAP_*` filters get one (sampled trilinearly), `NEAREST`
+/// and `LINEAR` sample the base level only.
+#[test]
+fn min_filter_decides_the_mip_chain() {
+    let data = png(4, 2, &[255; 4 * 2 * 4]);
+    let uri = format!("data:image/png;base64,{}", base64(&data));
+    for (sampler, levels) in [
+        (None, 3),
+        (Some(json!({})), 3),
+        (Some(json!({"minFilter": 9987})), 3),
+        (Some(json!({"minFilter": 9984})), 3),
+        (Some(json!({"minFilter": 9728})), 1),
+        (Some(json!({"minFilter": 9729})), 1),
+    ] {
+        let b = minimal(&TRI, &[0, 1, 2], |d| {
+            d["images"] = json!([{ "uri": uri }]);
+            match &sampler {
+                Some(s) => {
+                    d["samplers"] = json!([s]);
+                    d["textures"] = json!([{"source": 0, "sampler": 0}]);
+                }
+                None => d["textures"] = json!([{"source": 0}]),
+            }
+            d["materials"][0]["pbrMetallicRoughness"] = json!({"baseColorTexture": {"index": 0}});
+        });
+        let scene = load_slice(&b, "filter").unwrap();
+        let t = &scene.textures[0];
+        assert_eq!(t.level_count(), levels, "{sampler:?}");
+        // 4x2 -> 2x1 -> 1x1, white throughout.
+        if levels == 3 {
+            assert_eq!((t.mips[0].width, t.mips[0].height), (2, 1));
+            assert!(t
+                .mips
+                .iter()
+                .all(|l| l.texels.iter().all(|&c| c == Vec4::ONE)));
+        }
+    }
+}

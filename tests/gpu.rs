@@ -279,14 +279,7 @@ fn checker(name: &str, n: u32, wrap: Wrap, alpha: bool) -> Texture {
             }
         })
         .collect();
-    Texture {
-        name: name.into(),
-        width: n,
-        height: n,
-        texels,
-        wrap_u: wrap,
-        wrap_v: Wrap::MirroredRepeat,
-    }
+    Texture::new(name, n, n, texels, wrap, Wrap::MirroredRepeat)
 }
 
 /// Overlapping translucent quads over an opaque textured backdrop: every
@@ -1115,13 +1108,144 @@ fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let f = g.render(&scene, &o).unwrap();
     let d = diff(&c, &f);
     println!(
-        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255",
+        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255 ({d:?})",
         d.rmse, d.bad_pixels
     );
     assert_eq!(f.count_invalid(), 0);
     assert!(d.rmse <= 1e-2, "{d:?}");
     assert!(d.bad_pixels as f64 <= 0.01 * c.pixels.len() as f64, "{d:?}");
     assert_eq!(c.stats.fragments, f.stats.fragments);
+}
+
+/// A fronto-parallel quad filling a 64x64 viewport (90 degree camera at the
+/// origin, quad of half-size 1 at depth 1), its uv spanning `[0, k]`,
+/// textured with a 64x64 probe whose mip level `j` holds `j / 8` in red:
+/// `8 * red` is the level of detail, `log2(k)` clamped to `[0, 6]` (the
+/// CPU's twin is `mip_level_follows_the_screen_footprint` in tests/shading.rs).
+fn lod_probe(k: f32) -> Scene {
+    let n = 64;
+    let mut t = Texture::new(
+        "lod probe",
+        n,
+        n,
+        vec![Vec4::new(0.0, 0.0, 0.0, 1.0); (n * n) as usize],
+        Wrap::Repeat,
+        Wrap::Repeat,
+    );
+    for (j, l) in t.mips.iter_mut().enumerate() {
+        l.texels
+            .fill(Vec4::new((j + 1) as f32 / 8.0, 0.0, 0.0, 1.0));
+    }
+    let mut q = quad("probe", -Vec3::Z, Vec3::X, Vec3::Y, 0);
+    q.uvs = q.uvs.map(|u| u.into_iter().map(|uv| uv * k).collect());
+    Scene {
+        name: "lod probe".into(),
+        meshes: vec![q],
+        materials: vec![mat("probe", Vec4::ONE, |m| {
+            m.unlit = true;
+            m.base_color_texture = Some(0);
+        })],
+        textures: vec![t],
+        lights: Vec::new(),
+        camera: Some(Camera {
+            eye: Vec3::ZERO,
+            target: -Vec3::Z,
+            up: Vec3::Y,
+            yfov: std::f32::consts::FRAC_PI_2,
+            znear: 0.1,
+            zfar: 10.0,
+        }),
+    }
+}
+
+/// The level of detail from the analytic uv derivatives is the same on both
+/// back ends and is `log2` of the footprint.
+#[test]
+fn mip_level_follows_the_footprint_on_both_back_ends() {
+    let Some(g) = gpu() else { return };
+    for k in [0.5f32, 2.0, 3.0, 40.0, 1000.0] {
+        let scene = lod_probe(k);
+        let o = tweak(opts(Strategy::ABuffer, Backend::Gpu), |o| {
+            o.width = 64;
+            o.height = 64;
+        });
+        let f = g.render(&scene, &o).unwrap();
+        let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
+        let lod = k.log2().clamp(0.0, 6.0);
+        for (i, p) in f.pixels.iter().enumerate() {
+            // f32 cross products, FMA contraction and the GPU's log2 (a few
+            // ulps): ~1e-6 in lod.
+            assert!(
+                (p[0] * 8.0 - lod).abs() < 1e-4,
+                "k = {k}, pixel {i}: GPU lod {}, expected {lod}",
+                p[0] * 8.0
+            );
+        }
+        assert_close(&format!("lod probe k = {k}"), &c, &f);
+    }
+}
+
+/// A finely checkered floor receding to the horizon under a translucent,
+/// alpha-checkered wall seen at a slant: the level of detail varies across
+/// the image, and trilinear filtering must agree where it does.
+#[test]
+fn strategies_agree_on_a_minified_floor() {
+    let floor = Mesh {
+        // 8 repeats of 64 texels over 40 units: magnified near the camera
+        // (about 0.2 texels per pixel), minified to the 1x1 level far off.
+        uvs: Some(vec![
+            Vec2::new(0.0, 8.0),
+            Vec2::new(8.0, 8.0),
+            Vec2::new(8.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ]),
+        ..quad(
+            "floor",
+            Vec3::new(0.0, -1.0, -20.0),
+            Vec3::X * 20.0,
+            Vec3::new(0.0, 0.0, -20.0),
+            0,
+        )
+    };
+    let mut wall = quad(
+        "wall",
+        Vec3::new(0.3, 0.2, -3.0),
+        Vec3::new(1.2, 0.0, -0.9),
+        Vec3::Y,
+        1,
+    );
+    wall.uvs = wall
+        .uvs
+        .map(|u| u.into_iter().map(|uv| uv * 12.0).collect());
+    let scene = Scene {
+        name: "minified floor".into(),
+        meshes: vec![floor, wall],
+        materials: vec![
+            mat("floor", Vec4::ONE, |m| m.base_color_texture = Some(0)),
+            mat("wall", Vec4::new(1.0, 1.0, 1.0, 0.7), |m| {
+                m.base_color_texture = Some(1);
+                m.double_sided = true;
+            }),
+        ],
+        textures: vec![
+            checker("fine", 64, Wrap::Repeat, false),
+            checker("alpha", 32, Wrap::MirroredRepeat, true),
+        ],
+        lights: Vec::new(),
+        camera: Some(Camera {
+            eye: Vec3::new(0.0, 0.5, 1.0),
+            target: Vec3::new(0.0, -0.5, -10.0),
+            up: Vec3::Y,
+            yfov: 1.0,
+            znear: 0.1,
+            zfar: 100.0,
+        }),
+    };
+    case(
+        "minified floor",
+        &scene,
+        &opts(Strategy::ABuffer, Backend::Gpu),
+    );
 }
 
 /// Timings for the report: `cargo test --release --test gpu timing -- --ignored --nocapture`.

@@ -47,6 +47,9 @@ pub struct Triangle {
     pub flipped: bool,
     /// Lighting of this triangle.
     pub lighting: Lighting,
+    /// Clip-space vertices (before clipping), for the texture coordinate's
+    /// screen derivatives (`shading::interpolate::uv_derivatives`).
+    pub clip: [Vec4; 3],
 }
 
 /// A screen triangle: a rasterizable piece of a (possibly clipped) triangle.
@@ -271,17 +274,18 @@ impl SetupCtx<'_> {
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
+        let clip = pos.map(|p| self.vp * p.extend(1.0));
         let mut poly: Vec<ClipVert> = vec![
             ClipVert {
-                p: self.vp * pos[0].extend(1.0),
+                p: clip[0],
                 lambda: Vec3::X,
             },
             ClipVert {
-                p: self.vp * pos[1].extend(1.0),
+                p: clip[1],
                 lambda: Vec3::Y,
             },
             ClipVert {
-                p: self.vp * pos[2].extend(1.0),
+                p: clip[2],
                 lambda: Vec3::Z,
             },
         ];
@@ -416,6 +420,7 @@ impl SetupCtx<'_> {
                 face,
                 flipped,
                 lighting,
+                clip,
             }),
             subs,
         )

@@ -4,7 +4,8 @@
 use super::setup::{Lighting, Prepared, SubTri};
 use crate::fragment::Fragment;
 use crate::shading::interpolate::{
-    lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame,
+    lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame, uv_derivatives,
+    UvDerivatives,
 };
 use crate::shading::opacity::OpacityModel;
 use crate::shading::{
@@ -57,19 +58,41 @@ pub fn depth_at(sub: &SubTri, e: [i64; 3]) -> f32 {
     (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0)
 }
 
-fn uv_and_color(prep: &Prepared, sub: &SubTri, w: Vec3) -> (Vec2, Vec4) {
+/// The interpolated texture coordinate, its screen derivatives at the
+/// centre of pixel (x, y) (only for a textured material: they pick the mip
+/// level) and the vertex colour.
+fn uv_and_color(
+    prep: &Prepared,
+    sub: &SubTri,
+    w: Vec3,
+    x: u32,
+    y: u32,
+) -> (Vec2, UvDerivatives, Vec4) {
     let t = prep.triangle(sub);
     let m = &prep.scene.meshes[t.mesh as usize];
     let [a, b, c] = t.verts.map(|i| i as usize);
-    let uv = m
-        .uvs
-        .as_ref()
-        .map_or(Vec2::ZERO, |u| lerp3(w, u[a], u[b], u[c]));
+    let (uv, duv) = m.uvs.as_ref().map_or_else(Default::default, |u| {
+        let uv = lerp3(w, u[a], u[b], u[c]);
+        let duv = if prep.scene.materials[m.material]
+            .base_color_texture
+            .is_some()
+        {
+            uv_derivatives(
+                t.clip,
+                [u[a], u[b], u[c]],
+                Vec2::new(x as f32 + 0.5, y as f32 + 0.5),
+                Vec2::new(prep.width as f32, prep.height as f32),
+            )
+        } else {
+            UvDerivatives::default()
+        };
+        (uv, duv)
+    });
     let col = m
         .colors
         .as_ref()
         .map_or(Vec4::ONE, |u| lerp3(w, u[a], u[b], u[c]));
-    (uv, col)
+    (uv, duv, col)
 }
 
 /// Alpha of `sub` at (x, y), for the mask test of the opaque pass.
@@ -77,8 +100,8 @@ pub fn alpha_at(prep: &Prepared, sub: &SubTri, x: u32, y: u32) -> f32 {
     let w = weights(sub, x, y);
     let t = prep.triangle(sub);
     let mat = &prep.scene.materials[prep.scene.meshes[t.mesh as usize].material];
-    let (uv, col) = uv_and_color(prep, sub, w.persp);
-    surface_albedo(mat, &prep.scene.textures, uv, col).w
+    let (uv, duv, col) = uv_and_color(prep, sub, w.persp, x, y);
+    surface_albedo(mat, &prep.scene.textures, uv, duv, col).w
 }
 
 /// The fragment of `sub` at pixel (x, y).
@@ -87,8 +110,8 @@ pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams)
     let t = prep.triangle(sub);
     let mesh = &prep.scene.meshes[t.mesh as usize];
     let mat = &prep.scene.materials[mesh.material];
-    let (uv, col) = uv_and_color(prep, sub, w.persp);
-    let albedo = surface_albedo(mat, &prep.scene.textures, uv, col);
+    let (uv, duv, col) = uv_and_color(prep, sub, w.persp, x, y);
+    let albedo = surface_albedo(mat, &prep.scene.textures, uv, duv, col);
     let [a, b, c] = t.verts.map(|i| i as usize);
     let needs_pos = matches!(t.lighting, Lighting::PerFragment) || params.grazing;
     let pos = if needs_pos {

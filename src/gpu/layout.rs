@@ -149,27 +149,35 @@ pub struct GpuLight {
     pub value: [f32; 4],
 }
 
-/// A texture's place in the texel buffer and its wrap modes
-/// (0 repeat, 1 mirrored repeat, 2 clamp to edge).
+/// Most mip levels of a texture, the base included (the length of
+/// [`GpuTexture::level_offsets`]).
+pub const MAX_MIP_LEVELS: usize = crate::scene::mipmap::MAX_MIP_LEVELS;
+
+/// A texture's levels in the texel buffer and its wrap modes
+/// (0 repeat, 1 mirrored repeat, 2 clamp to edge). Level `k` is
+/// `max(1, width >> k)` by `max(1, height >> k)` texels from
+/// `level_offsets[k]`, row-major.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct GpuTexture {
-    /// First texel.
-    pub offset: u32,
-    /// Width.
+    /// Width of the base level.
     pub width: u32,
-    /// Height.
+    /// Height of the base level.
     pub height: u32,
     /// Wrap along u.
     pub wrap_u: u32,
     /// Wrap along v.
     pub wrap_v: u32,
+    /// Number of levels, the base included (1: no mip chain).
+    pub levels: u32,
     /// Padding.
     pub pad0: u32,
     /// Padding.
     pub pad1: u32,
     /// Padding.
     pub pad2: u32,
+    /// First texel of each level (unused entries 0).
+    pub level_offsets: [u32; MAX_MIP_LEVELS],
 }
 
 /// One case of the WGSL conformance test (see [`conformance`](super::conformance)):
@@ -277,7 +285,17 @@ pub fn rust_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> 
         layout!(
             GpuTexture,
             "GpuTexture",
-            [offset, width, height, wrap_u, wrap_v, pad0, pad1, pad2]
+            [
+                width,
+                height,
+                wrap_u,
+                wrap_v,
+                levels,
+                pad0,
+                pad1,
+                pad2,
+                level_offsets
+            ]
         ),
         layout!(crate::Fragment, "Fragment", [color, depth, opacity, prim]),
         layout!(

@@ -156,15 +156,21 @@ impl SceneData {
         let mut textures = Vec::with_capacity(scene.textures.len());
         let mut texels = Vec::new();
         for t in &scene.textures {
+            // Every level, base first (validation bounds the count).
+            let mut level_offsets = [0; MAX_MIP_LEVELS];
+            for (k, offset) in level_offsets.iter_mut().take(t.level_count()).enumerate() {
+                *offset = texels.len() as u32;
+                texels.extend(t.level(k).2.iter().map(|c| c.to_array()));
+            }
             textures.push(GpuTexture {
-                offset: texels.len() as u32,
                 width: t.width,
                 height: t.height,
                 wrap_u: wrap_index(t.wrap_u),
                 wrap_v: wrap_index(t.wrap_v),
+                levels: t.level_count() as u32,
+                level_offsets,
                 ..Default::default()
             });
-            texels.extend(t.texels.iter().map(|c| c.to_array()));
         }
         let mut vertices = Vec::new();
         let mut triangles = Vec::with_capacity(scene.triangle_count());

@@ -34,7 +34,10 @@
 //! 4. **Materials.** `baseColorFactor` (linear RGBA) times `baseColorTexture`
 //!    (decoded to a [`Texture`]: colour from sRGB to linear with
 //!    [`srgb_to_linear`], alpha kept linear, rows top first, sampler wrap
-//!    modes mapped to [`Wrap`]; filters are ignored, sampling is bilinear).
+//!    modes mapped to [`Wrap`]; a mip chain is built unless the sampler's
+//!    minification filter is `NEAREST` or `LINEAR`, and sampling is then
+//!    trilinear whatever the `*_MIPMAP_*` filter asks, bilinear otherwise;
+//!    the magnification filter is ignored, magnified textures are bilinear).
 //!    Only `TEXCOORD_0` is supported: a texture that names another set falls
 //!    back to set 0, with a line in [`LoadReport::notes`]. `alphaMode` maps to
 //!    [`AlphaMode`] (`alphaCutoff` defaults to 0.5), `doubleSided` to
@@ -381,9 +384,9 @@ struct Importer<'p> {
     /// glTF material index to scene material index, filled lazily.
     materials: Vec<Option<usize>>,
     default_material: Option<usize>,
-    /// (image, wrap u, wrap v) and the scene texture made of it (few
+    /// (image, wrap u, wrap v, mipmapped) and the scene texture made of it (few
     /// entries: a linear search, and `Wrap` need not be `Hash`).
-    textures: Vec<((ImageKey, Wrap, Wrap), usize)>,
+    textures: Vec<((ImageKey, Wrap, Wrap, bool), usize)>,
     images: HashMap<ImageKey, Decoded>,
     vertices: usize,
     triangles: usize,
@@ -468,6 +471,15 @@ fn wrap_mode(w: &Checked<json::texture::WrappingMode>) -> Option<Wrap> {
         Checked::Valid(W::ClampToEdge) => Some(Wrap::ClampToEdge),
         Checked::Invalid => None,
     }
+}
+
+/// Whether a sampler's minification filter uses mipmaps: absent (glTF
+/// leaves the choice to the renderer) and the four `*_MIPMAP_*` filters
+/// are sampled trilinearly; `NEAREST` and `LINEAR` from the base level
+/// only, bilinearly (an unknown value is treated as absent).
+fn mipmapped(f: &Option<Checked<json::texture::MinFilter>>) -> bool {
+    use json::texture::MinFilter as F;
+    !matches!(f, Some(Checked::Valid(F::Nearest | F::Linear)))
 }
 
 /// Blinn-Phong parameters from metallic `m` and roughness `r` (module docs, rule 5).
@@ -1398,15 +1410,15 @@ impl Importer<'_> {
             "{mat_label} / {}",
             label("texture", ti, tex.name.as_deref())
         );
-        let (wrap_u, wrap_v) =
+        let (wrap_u, wrap_v, mipmapped) =
             match tex.sampler.map(|s| s.value()) {
-                None => (Wrap::Repeat, Wrap::Repeat),
+                None => (Wrap::Repeat, Wrap::Repeat, true),
                 Some(s) => {
                     let sampler = self.root.samplers.get(s).ok_or_else(|| {
                         self.err(&tex_label, format!("sampler {s} does not exist"))
                     })?;
                     match (wrap_mode(&sampler.wrap_s), wrap_mode(&sampler.wrap_t)) {
-                        (Some(u), Some(v)) => (u, v),
+                        (Some(u), Some(v)) => (u, v, mipmapped(&sampler.min_filter)),
                         _ => {
                             return Err(self
                                 .err(&tex_label, format!("sampler {s} has an unknown wrap mode")))
@@ -1430,7 +1442,7 @@ impl Importer<'_> {
         if let Some(&(_, done)) = self
             .textures
             .iter()
-            .find(|(k, _)| *k == (key, wrap_u, wrap_v))
+            .find(|(k, _)| *k == (key, wrap_u, wrap_v, mipmapped))
         {
             return Ok(done);
         }
@@ -1448,16 +1460,22 @@ impl Importer<'_> {
             }
         };
         let (width, height, texels) = (decoded.0, decoded.1, decoded.2.clone());
-        self.scene.textures.push(Texture {
+        let mut texture = Texture {
             name,
             width,
             height,
             texels,
             wrap_u,
             wrap_v,
-        });
+            mips: Vec::new(),
+        };
+        if mipmapped {
+            texture.build_mips();
+        }
+        self.scene.textures.push(texture);
         let index = self.scene.textures.len() - 1;
-        self.textures.push(((key, wrap_u, wrap_v), index));
+        self.textures
+            .push(((key, wrap_u, wrap_v, mipmapped), index));
         Ok(index)
     }
 

@@ -9,7 +9,10 @@
 pub mod analysis;
 pub mod extreme;
 pub mod gltf;
+pub mod mipmap;
 pub mod presets;
+
+pub use mipmap::MipLevel;
 
 use crate::error::{Error, Result};
 use glam::{Mat4, Vec2, Vec3, Vec4};
@@ -203,6 +206,11 @@ pub struct Texture {
     pub wrap_u: Wrap,
     /// Wrap mode along v.
     pub wrap_v: Wrap,
+    /// Mip levels 1, 2, ... below the base level (see [`mipmap`]), built by
+    /// [`Texture::new`] or [`Texture::build_mips`]; sampling is trilinear
+    /// over them. Empty: sampled bilinearly from the base level only (glTF's
+    /// `NEAREST` and `LINEAR` minification filters), and minified textures alias.
+    pub mips: Vec<MipLevel>,
 }
 
 /// A light. Radiometric quantities are linear RGB; a white Lambertian
@@ -379,6 +387,9 @@ impl Scene {
             for texel in &mut t.texels {
                 texel.w = 1.0;
             }
+            for texel in t.mips.iter_mut().flat_map(|l| &mut l.texels) {
+                texel.w = 1.0;
+            }
         }
         Ok(())
     }
@@ -448,6 +459,34 @@ impl Scene {
                         t.texels.len()
                     ),
                 ));
+            }
+            if t.mips.len() >= mipmap::MAX_MIP_LEVELS {
+                return Err(Error::scene(
+                    format!("texture {ti} '{}'", t.name),
+                    format!(
+                        "{} mip levels below the base, at most {}",
+                        t.mips.len(),
+                        mipmap::MAX_MIP_LEVELS - 1
+                    ),
+                ));
+            }
+            for (k, l) in t.mips.iter().enumerate() {
+                let want = mipmap::level_size(t.width, t.height, k + 1);
+                if (l.width, l.height) != want
+                    || l.texels.len() != l.width as usize * l.height as usize
+                {
+                    return Err(Error::scene(
+                        format!("texture {ti} '{}' mip level {}", t.name, k + 1),
+                        format!(
+                            "size {}x{} with {} texels, expected {}x{}",
+                            l.width,
+                            l.height,
+                            l.texels.len(),
+                            want.0,
+                            want.1
+                        ),
+                    ));
+                }
             }
         }
         for m in &self.meshes {

@@ -10,8 +10,11 @@
 //!   formula's result, `@interpolate(linear)` in WGSL.
 //! * Phong: vertex normals interpolated with perspective-correct weights and
 //!   renormalised; illumination per fragment.
+//!
+//! [`uv_derivatives`] gives the screen derivatives of the texture coordinate
+//! that pick a texture's mip level, analytically per pixel.
 
-use glam::{DVec2, Vec2, Vec3};
+use glam::{DVec2, Vec2, Vec3, Vec4};
 
 /// Barycentric weights of `p` in the 2D triangle `(a, b, c)`, computed in
 /// f64. `None` for a degenerate triangle.
@@ -37,6 +40,49 @@ pub fn perspective_correct(s: Vec3, inv_w: Vec3) -> Vec3 {
         q / sum
     } else {
         s
+    }
+}
+
+/// Screen derivatives of the texture coordinate at a pixel, per pixel step
+/// along x (right) and y (down).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UvDerivatives {
+    /// `d(uv)/dx`.
+    pub dx: Vec2,
+    /// `d(uv)/dy`.
+    pub dy: Vec2,
+}
+
+/// The derivatives of the perspective-correct texture coordinate of the
+/// triangle with clip-space vertices `clip` and coordinates `uv` at the
+/// framebuffer position `pixel` (pixels, y down, centres at +0.5) of a
+/// viewport of `size` pixels.
+///
+/// 2D homogeneous rasterization (Olano and Greer 1997): with `v_i` the
+/// vertices' `(x, y, w)`, the perspective-correct barycentrics at NDC point
+/// `(X, Y)` are proportional to `q_i = (v_j x v_k) . (X, Y, 1)`, so
+/// `uv = N / S` with `N = sum uv_i q_i`, `S = sum q_i`, both linear in
+/// `(X, Y)`, and `d(uv)/dX = (dN/dX - uv dS/dX) / S`. It depends on the
+/// original triangle alone (clipping does not change the plane) and on
+/// nothing from neighbouring pixels, so the GPU computes the same from the
+/// same inputs (not WGSL's `dpdx`, a 2x2 quad's difference).
+pub fn uv_derivatives(clip: [Vec4; 3], uv: [Vec2; 3], pixel: Vec2, size: Vec2) -> UvDerivatives {
+    let [v0, v1, v2] = clip.map(|c| Vec3::new(c.x, c.y, c.w));
+    let (r0, r1, r2) = (v1.cross(v2), v2.cross(v0), v0.cross(v1));
+    let ndc = Vec3::new(
+        2.0 * pixel.x / size.x - 1.0,
+        1.0 - 2.0 * pixel.y / size.y,
+        1.0,
+    );
+    let q = Vec3::new(r0.dot(ndc), r1.dot(ndc), r2.dot(ndc));
+    let s = q.x + q.y + q.z;
+    let t = (uv[0] * q.x + uv[1] * q.y + uv[2] * q.z) / s;
+    let (sx, sy) = (r0.x + r1.x + r2.x, r0.y + r1.y + r2.y);
+    let nx = uv[0] * r0.x + uv[1] * r1.x + uv[2] * r2.x;
+    let ny = uv[0] * r0.y + uv[1] * r1.y + uv[2] * r2.y;
+    UvDerivatives {
+        dx: (nx - t * sx) / s * (2.0 / size.x),
+        dy: (ny - t * sy) / s * (-2.0 / size.y),
     }
 }
 
@@ -129,6 +175,69 @@ mod tests {
             let p = perspective_correct(s, Vec3::from(w).recip());
             prop_assert!((p.x + p.y + p.z - 1.0).abs() < 1e-5);
             prop_assert!(p.min_element() >= 0.0);
+        }
+    }
+
+    /// The perspective-correct uv at a framebuffer position, by projecting
+    /// the vertices and interpolating with `barycentric` and
+    /// `perspective_correct` (the CPU rasterizer's way), in f64 where it can.
+    fn uv_at(clip: [Vec4; 3], uv: [Vec2; 3], p: glam::DVec2, size: Vec2) -> glam::DVec2 {
+        let screen = clip.map(|c| {
+            let (x, y) = (c.x as f64 / c.w as f64, c.y as f64 / c.w as f64);
+            glam::DVec2::new(
+                (x + 1.0) * 0.5 * size.x as f64,
+                (1.0 - y) * 0.5 * size.y as f64,
+            )
+        });
+        let cross = |u: glam::DVec2, v: glam::DVec2| u.x * v.y - u.y * v.x;
+        let [a, b, c] = screen;
+        let area = cross(b - a, c - a);
+        let s = [
+            cross(c - b, p - b),
+            cross(a - c, p - c),
+            cross(b - a, p - a),
+        ]
+        .map(|e| e / area);
+        let q: Vec<f64> = (0..3).map(|i| s[i] / clip[i].w as f64).collect();
+        let sum: f64 = q.iter().sum();
+        (0..3).fold(glam::DVec2::ZERO, |acc, i| {
+            acc + uv[i].as_dvec2() * (q[i] / sum)
+        })
+    }
+
+    #[test]
+    fn uv_derivatives_match_finite_differences_under_perspective() {
+        // A triangle receding from the camera (w from 1 to 6).
+        let clip = [
+            Vec4::new(-0.9, -0.8, 0.5, 1.0),
+            Vec4::new(3.0, -1.0, 5.0, 6.0),
+            Vec4::new(0.5, 2.5, 2.0, 3.0),
+        ];
+        let uv = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(4.0, 1.0),
+            Vec2::new(-1.0, 3.0),
+        ];
+        let size = Vec2::new(200.0, 120.0);
+        for p in [
+            Vec2::new(40.5, 80.5),
+            Vec2::new(100.5, 60.5),
+            Vec2::new(150.5, 40.5),
+        ] {
+            let d = uv_derivatives(clip, uv, p, size);
+            let (pd, h) = (p.as_dvec2(), 1e-3);
+            let ddx = (uv_at(clip, uv, pd + glam::DVec2::X * h, size)
+                - uv_at(clip, uv, pd - glam::DVec2::X * h, size))
+                / (2.0 * h);
+            let ddy = (uv_at(clip, uv, pd + glam::DVec2::Y * h, size)
+                - uv_at(clip, uv, pd - glam::DVec2::Y * h, size))
+                / (2.0 * h);
+            // f32 cross products of O(1..10) coordinates: ~1e-6 relative;
+            // the central difference's own error is O(h^2).
+            let close =
+                |a: Vec2, b: glam::DVec2| (a.as_dvec2() - b).length() <= 1e-4 * (1.0 + b.length());
+            assert!(close(d.dx, ddx), "{p}: {} vs {ddx}", d.dx);
+            assert!(close(d.dy, ddy), "{p}: {} vs {ddy}", d.dy);
         }
     }
 

@@ -5,7 +5,7 @@
 //! * [`interpolate`]: barycentric weights and the normal of each shading mode.
 //! * [`illumination`]: the BRDFs and the sum over lights.
 //! * [`opacity`]: exact and linearised opacity from optical depth.
-//! * [`texture`]: bilinear sampling.
+//! * [`texture`]: trilinear sampling over the mip chain.
 //!
 //! The stage does not know which back end calls it.
 
@@ -17,22 +17,25 @@ pub mod texture;
 use crate::fragment::Fragment;
 use crate::scene::{AlphaMode, Material, Texture};
 use glam::{Vec2, Vec3, Vec4};
+use interpolate::UvDerivatives;
 use opacity::OpacityModel;
 
 pub use illumination::Reflectance;
 
 /// Albedo and alpha at a fragment: base colour factor times vertex colour
-/// times the texture (sampled bilinearly).
+/// times the texture (sampled trilinearly, the level picked by the texture
+/// coordinate's screen derivatives `duv`).
 #[inline]
 pub fn surface_albedo(
     material: &Material,
     textures: &[Texture],
     uv: Vec2,
+    duv: UvDerivatives,
     vertex_color: Vec4,
 ) -> Vec4 {
     let mut c = material.base_color * vertex_color;
     if let Some(t) = material.base_color_texture.and_then(|i| textures.get(i)) {
-        c *= texture::sample_bilinear(t, uv);
+        c *= texture::sample_trilinear(t, uv, duv);
     }
     c
 }

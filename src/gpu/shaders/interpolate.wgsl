@@ -9,6 +9,13 @@
 
 const MIN_NORMAL_LENGTH: f32 = 1e-4;
 
+// Screen derivatives of the texture coordinate at a pixel (per pixel step,
+// x right, y down). Declared in every variant: `surface_albedo` takes one.
+struct UvDerivatives {
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+}
+
 // Whether `x` is finite (neither infinite nor NaN), from its bits so that no
 // compiler can assume it away.
 fn is_finite(x: f32) -> bool {
@@ -86,3 +93,28 @@ fn tangent_frame(n: vec3<f32>, t: vec3<f32>, sign: f32) -> TangentFrame {
     let s = select(1.0, -1.0, sign < 0.0);
     return TangentFrame(tt, cross(n, tt) * s);
 }
+
+//#if textures
+// d(uv)/dx and d(uv)/dy of the perspective-correct uv at framebuffer position
+// `pixel` (the pixel centre, `position.xy`), analytic from the triangle's
+// clip-space vertices (2D homogeneous rasterization; the derivation is in
+// interpolate.rs). Not `dpdx`/`dpdy`: a quad's differences, which neither the
+// CPU nor a compute pass re-shading one fragment could reproduce.
+fn uv_derivatives(c0: vec4<f32>, c1: vec4<f32>, c2: vec4<f32>, uv0: vec2<f32>, uv1: vec2<f32>, uv2: vec2<f32>, pixel: vec2<f32>, size: vec2<f32>) -> UvDerivatives {
+    let v0 = c0.xyw;
+    let v1 = c1.xyw;
+    let v2 = c2.xyw;
+    let r0 = cross(v1, v2);
+    let r1 = cross(v2, v0);
+    let r2 = cross(v0, v1);
+    let ndc = vec3<f32>(2.0 * pixel.x / size.x - 1.0, 1.0 - 2.0 * pixel.y / size.y, 1.0);
+    let q = vec3<f32>(dot(r0, ndc), dot(r1, ndc), dot(r2, ndc));
+    let s = q.x + q.y + q.z;
+    let t = (uv0 * q.x + uv1 * q.y + uv2 * q.z) / s;
+    let sx = r0.x + r1.x + r2.x;
+    let sy = r0.y + r1.y + r2.y;
+    let nx = uv0 * r0.x + uv1 * r1.x + uv2 * r2.x;
+    let ny = uv0 * r0.y + uv1 * r1.y + uv2 * r2.y;
+    return UvDerivatives((nx - t * sx) / s * (2.0 / size.x), (ny - t * sy) / s * (-2.0 / size.y));
+}
+//#endif

@@ -67,15 +67,17 @@ struct GpuLight {
     value: vec4<f32>,
 }
 
+// Level k: max(1, width >> k) x max(1, height >> k) texels from level_offsets[k].
 struct GpuTexture {
-    offset: u32,
     width: u32,
     height: u32,
     wrap_u: u32,
     wrap_v: u32,
+    levels: u32,
     pad0: u32,
     pad1: u32,
     pad2: u32,
+    level_offsets: array<u32, 16>,
 }
 
 struct Fragment {

@@ -7,11 +7,11 @@ fn is_translucent(m: GpuMaterial) -> bool {
     return m.alpha_mode == 2u;
 }
 
-fn surface_albedo(m: GpuMaterial, uv: vec2<f32>, vertex_color: vec4<f32>) -> vec4<f32> {
+fn surface_albedo(m: GpuMaterial, uv: vec2<f32>, duv: UvDerivatives, vertex_color: vec4<f32>) -> vec4<f32> {
     var c = m.base_color * vertex_color;
 //#if textures
     if m.texture >= 0 {
-        c *= sample_bilinear(textures[u32(m.texture)], uv);
+        c *= sample_trilinear(u32(m.texture), uv, duv);
     }
 //#endif
     return c;
@@ -89,16 +89,25 @@ fn in_front_of_opaque(in: VsOut) -> bool {
 
 struct Surface {
     uv: vec2<f32>,
+    // Screen derivatives of uv at the pixel centre (textured materials only).
+    duv: UvDerivatives,
     color: vec4<f32>,
 }
 
-fn uv_and_color(tri: GpuTriangle, w: vec3<f32>) -> Surface {
+// `pixel`: the fragment's `position.xy` (its pixel centre).
+fn uv_and_color(tri: GpuTriangle, w: vec3<f32>, pixel: vec2<f32>) -> Surface {
     let a = vertices[tri.v0];
     let b = vertices[tri.v1];
     let c = vertices[tri.v2];
-    var s = Surface(vec2<f32>(0.0), vec4<f32>(1.0));
+    var s = Surface(vec2<f32>(0.0), UvDerivatives(vec2<f32>(0.0), vec2<f32>(0.0)), vec4<f32>(1.0));
     if (tri.flags & FLAG_UVS) != 0u {
         s.uv = lerp3_v2(w, a.uv.xy, b.uv.xy, c.uv.xy);
+//#if textures
+        if materials[tri.material].texture >= 0 {
+            let vp = globals.view_proj;
+            s.duv = uv_derivatives(vp * vec4<f32>(a.position.xyz, 1.0), vp * vec4<f32>(b.position.xyz, 1.0), vp * vec4<f32>(c.position.xyz, 1.0), a.uv.xy, b.uv.xy, c.uv.xy, pixel, vec2<f32>(f32(globals.width), f32(globals.height)));
+        }
+//#endif
     }
     if (tri.flags & FLAG_COLORS) != 0u {
         s.color = lerp3_v4(w, a.color, b.color, c.color);
@@ -109,8 +118,8 @@ fn uv_and_color(tri: GpuTriangle, w: vec3<f32>) -> Surface {
 fn alpha_at(in: VsOut) -> f32 {
     let tri = triangles[in.prim];
     let m = materials[tri.material];
-    let s = uv_and_color(tri, in.bary);
-    return surface_albedo(m, s.uv, s.color).w;
+    let s = uv_and_color(tri, in.bary, in.position.xy);
+    return surface_albedo(m, s.uv, s.duv, s.color).w;
 }
 
 fn face_normal(tri: GpuTriangle, flipped: bool) -> vec3<f32> {
@@ -127,8 +136,8 @@ fn shade(in: VsOut) -> Fragment {
     let b = vertices[tri.v1];
     let c = vertices[tri.v2];
     let wp = in.bary;
-    let surf = uv_and_color(tri, wp);
-    let albedo = surface_albedo(m, surf.uv, surf.color);
+    let surf = uv_and_color(tri, wp, in.position.xy);
+    let albedo = surface_albedo(m, surf.uv, surf.duv, surf.color);
     let lit = m.unlit == 0u;
     let mode = shading_mode(m);
     let grazing = globals.grazing != 0u;
@@ -175,8 +184,8 @@ fn shade_opacity(in: VsOut) -> vec3<f32> {
     let tri = triangles[in.prim];
     let m = materials[tri.material];
     let wp = in.bary;
-    let surf = uv_and_color(tri, wp);
-    let albedo = surface_albedo(m, surf.uv, surf.color);
+    let surf = uv_and_color(tri, wp, in.position.xy);
+    let albedo = surface_albedo(m, surf.uv, surf.duv, surf.color);
     var path = 1.0;
     if globals.grazing != 0u {
         let a = vertices[tri.v0];
