@@ -1089,15 +1089,24 @@ fn strategies_agree_on_gltf_files() {
     case("Duck.glb", &duck, &opts(Strategy::ABuffer, Backend::Gpu));
 }
 
-/// AlphaBlendModeTest does NOT meet the tolerance yet, and this test
-/// says so with the bound it does meet. Measured on lavapipe at 128x128:
-/// RMSE 8.1e-3 and 0.6% of pixels above 1/255 (at 384x384: RMSE 3.4e-3,
-/// 0.12%). Two causes: (1) its textures (1024-texel JPEG text on the bed)
-/// are minified about 8x without mipmaps, so sub-texel differences of the
-/// interpolated UVs between the two rasterizers show as a few 1/255 steps
-/// on high-contrast texels; (2) one or two pixels on mesh edges are covered
-/// by one back end and not the other (max error ~1), not yet explained.
-/// Bound: RMSE <= 1e-2 and <= 1% of pixels, 25% above the measured figures.
+/// AlphaBlendModeTest meets the tolerance's pixel count but not its RMSE,
+/// and the one pixel that breaks it is a coverage tie, not shading.
+/// Measured on lavapipe at 128x128:
+/// * before mipmapping: RMSE 8.1e-3, 104 pixels (0.63%) above 1/255: the
+///   bed's 1024-texel text was minified about 8x from the base level, so
+///   sub-texel uv differences between the rasterizers showed as 1/255 steps;
+/// * with trilinear mipmapping: 1 pixel above 1/255 (0.006%), and RMSE
+///   6.5e-3 all from that pixel: the other 16383 give 6.0e-5. The pixel,
+///   (95, 90), is background on the CPU and the bed (~0.98) on the GPU: its
+///   centre lies 0.12 of a 1/256 sub-pixel step outside the bed's long
+///   bottom edge on the CPU, an edge whose far vertex is off screen, so a
+///   last-bit difference in where the two back ends put (or clip) that
+///   edge flips it (the file's module docs list such edge pixels).
+///
+/// (At 384x384: before RMSE 3.4e-3, 170 pixels = 0.12%; after RMSE 2.9e-3,
+/// 6 pixels = 0.004%, also coverage and alpha-mask flips, 5.2e-5 without them.)
+/// Bounds: the project's pixel count (0.1%) and RMSE 1e-3 over the pixels
+/// within 1/255; over all pixels RMSE <= 8e-3, 25% above the measured 6.5e-3.
 #[test]
 fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let Some(g) = gpu() else { return };
@@ -1107,13 +1116,27 @@ fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
     let f = g.render(&scene, &o).unwrap();
     let d = diff(&c, &f);
+    // RMSE over the pixels that differ by at most 1/255 in every channel.
+    let close: Vec<f64> = c
+        .pixels
+        .iter()
+        .zip(&f.pixels)
+        .map(|(p, q)| (0..4).map(|k| (p[k] - q[k]) as f64).collect::<Vec<_>>())
+        .filter(|e| e.iter().all(|x| x.abs() <= 1.0 / 255.0))
+        .flatten()
+        .collect();
+    let rmse_close = (close.iter().map(|x| x * x).sum::<f64>() / close.len() as f64).sqrt();
     println!(
-        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255 ({d:?})",
+        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255, RMSE without them {rmse_close:.2e} ({d:?})",
         d.rmse, d.bad_pixels
     );
     assert_eq!(f.count_invalid(), 0);
-    assert!(d.rmse <= 1e-2, "{d:?}");
-    assert!(d.bad_pixels as f64 <= 0.01 * c.pixels.len() as f64, "{d:?}");
+    assert!(
+        d.bad_pixels as f64 <= 0.001 * c.pixels.len() as f64,
+        "{d:?}"
+    );
+    assert!(rmse_close <= 1e-3, "{rmse_close:e}");
+    assert!(d.rmse <= 8e-3, "{d:?}");
     assert_eq!(c.stats.fragments, f.stats.fragments);
 }
 

@@ -15,6 +15,9 @@
 //!    odd level (shifts the image by up to half a texel per level) and
 //!    rounding sizes up (the footprints then overhang the texture).
 //! 3. Wrap modes play no part: every footprint lies inside the texture.
+//! 4. Memory: a chain adds about a third of the base level's texels (16
+//!    bytes each) for a square texture, up to as many again for a strip one
+//!    texel high; the host keeps every level and the GPU uploads them all.
 
 use super::Texture;
 use glam::Vec4;
