@@ -129,3 +129,29 @@ fn empty_scene_renders_the_background() {
     .unwrap();
     assert!(f.pixels.iter().all(|p| *p == [0.1, 0.2, 0.3, 1.0]));
 }
+
+#[test]
+fn mip_levels_of_the_wrong_size() {
+    use glam::Vec4;
+    use oit::scene::{Texture, Wrap};
+    let mut s = scene_with([
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+    ]);
+    s.materials[0].base_color_texture = Some(0);
+    let mut t = Texture::new("t", 4, 4, vec![Vec4::ONE; 16], Wrap::Repeat, Wrap::Repeat);
+    t.mips[0].width = 3;
+    s.textures.push(t.clone());
+    let e = err(&s, &opts(Strategy::ABuffer, 8, 8));
+    assert!(
+        e.contains("mip level 1") && e.contains("expected 2x2"),
+        "{e}"
+    );
+    // Too few texels for the level's size.
+    s.textures[0] = t;
+    s.textures[0].mips[0].width = 2;
+    s.textures[0].mips[1].texels.clear();
+    let e = err(&s, &opts(Strategy::ABuffer, 8, 8));
+    assert!(e.contains("mip level 2"), "{e}");
+}
