@@ -180,14 +180,16 @@ pub fn run_case(
     Ok(row)
 }
 
-/// Runs the whole suite; `progress` is called before each render.
+/// Runs `cases` (usually [`CASES`]: the whole suite); `progress` is called
+/// before each render.
 pub fn run_suite(
+    cases: &[&str],
     backends: &[Backend],
     size: (u32, u32),
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<StabilityRow>> {
     let mut rows = Vec::new();
-    for case in CASES {
+    for &case in cases {
         for &backend in backends {
             for strategy in STRATEGIES {
                 for model in OpacityModel::ALL {

@@ -279,14 +279,7 @@ fn checker(name: &str, n: u32, wrap: Wrap, alpha: bool) -> Texture {
             }
         })
         .collect();
-    Texture {
-        name: name.into(),
-        width: n,
-        height: n,
-        texels,
-        wrap_u: wrap,
-        wrap_v: Wrap::MirroredRepeat,
-    }
+    Texture::new(name, n, n, texels, wrap, Wrap::MirroredRepeat)
 }
 
 /// Overlapping translucent quads over an opaque textured backdrop: every
@@ -1200,16 +1193,24 @@ fn strategies_agree_on_gltf_files() {
     case("Duck.glb", &duck, &opts(Strategy::ABuffer, Backend::Gpu));
 }
 
-/// AlphaBlendModeTest does NOT meet the tolerance yet, and this test
-/// says so with the bound it does meet. Measured on lavapipe at 128x128:
-/// RMSE 8.1e-3 and 0.5% of pixels (79) above 1/255; 0.6% (104) while the
-/// A-buffer shaded in its store pass, before it re-shaded from keys (at
-/// 384x384, then: RMSE 3.4e-3, 0.12%). Two causes: (1) its textures (1024-texel JPEG text on the bed)
-/// are minified about 8x without mipmaps, so sub-texel differences of the
-/// interpolated UVs between the two rasterizers show as a few 1/255 steps
-/// on high-contrast texels; (2) one or two pixels on mesh edges are covered
-/// by one back end and not the other (max error ~1), not yet explained.
-/// Bound: RMSE <= 1e-2 and <= 1% of pixels, 25% above the measured figures.
+/// AlphaBlendModeTest meets the tolerance's pixel count but not its RMSE,
+/// and the one pixel that breaks it is a coverage tie, not shading.
+/// Measured on lavapipe at 128x128:
+/// * before mipmapping: RMSE 8.1e-3, 104 pixels (0.63%) above 1/255: the
+///   bed's 1024-texel text was minified about 8x from the base level, so
+///   sub-texel uv differences between the rasterizers showed as 1/255 steps;
+/// * with trilinear mipmapping: 1 pixel above 1/255 (0.006%), and RMSE
+///   6.5e-3 all from that pixel: the other 16383 give 6.0e-5. The pixel,
+///   (95, 90), is background on the CPU and the bed (~0.98) on the GPU: its
+///   centre lies 0.12 of a 1/256 sub-pixel step outside the bed's long
+///   bottom edge on the CPU, an edge whose far vertex is off screen, so a
+///   last-bit difference in where the two back ends put (or clip) that
+///   edge flips it (the file's module docs list such edge pixels).
+///
+/// (At 384x384: before RMSE 3.4e-3, 170 pixels = 0.12%; after RMSE 2.9e-3,
+/// 6 pixels = 0.004%, also coverage and alpha-mask flips, 5.2e-5 without them.)
+/// Bounds: the project's pixel count (0.1%) and RMSE 1e-3 over the pixels
+/// within 1/255; over all pixels RMSE <= 8e-3, 25% above the measured 6.5e-3.
 #[test]
 fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let Some(g) = gpu() else { return };
@@ -1219,14 +1220,159 @@ fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
     let f = g.render(&scene, &o).unwrap();
     let d = diff(&c, &f);
+    // RMSE over the pixels that differ by at most 1/255 in every channel.
+    let close: Vec<f64> = c
+        .pixels
+        .iter()
+        .zip(&f.pixels)
+        .map(|(p, q)| (0..4).map(|k| (p[k] - q[k]) as f64).collect::<Vec<_>>())
+        .filter(|e| e.iter().all(|x| x.abs() <= 1.0 / 255.0))
+        .flatten()
+        .collect();
+    let rmse_close = (close.iter().map(|x| x * x).sum::<f64>() / close.len() as f64).sqrt();
     println!(
-        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255",
+        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255, RMSE without them {rmse_close:.2e} ({d:?})",
         d.rmse, d.bad_pixels
     );
     assert_eq!(f.count_invalid(), 0);
-    assert!(d.rmse <= 1e-2, "{d:?}");
-    assert!(d.bad_pixels as f64 <= 0.01 * c.pixels.len() as f64, "{d:?}");
+    assert!(
+        d.bad_pixels as f64 <= 0.001 * c.pixels.len() as f64,
+        "{d:?}"
+    );
+    assert!(rmse_close <= 1e-3, "{rmse_close:e}");
+    assert!(d.rmse <= 8e-3, "{d:?}");
     assert_eq!(c.stats.fragments, f.stats.fragments);
+}
+
+/// A fronto-parallel quad filling a 64x64 viewport (90 degree camera at the
+/// origin, quad of half-size 1 at depth 1), its uv spanning `[0, k]`,
+/// textured with a 64x64 probe whose mip level `j` holds `j / 8` in red:
+/// `8 * red` is the level of detail, `log2(k)` clamped to `[0, 6]` (the
+/// CPU's twin is `mip_level_follows_the_screen_footprint` in tests/shading.rs).
+fn lod_probe(k: f32) -> Scene {
+    let n = 64;
+    let mut t = Texture::new(
+        "lod probe",
+        n,
+        n,
+        vec![Vec4::new(0.0, 0.0, 0.0, 1.0); (n * n) as usize],
+        Wrap::Repeat,
+        Wrap::Repeat,
+    );
+    for (j, l) in t.mips.iter_mut().enumerate() {
+        l.texels
+            .fill(Vec4::new((j + 1) as f32 / 8.0, 0.0, 0.0, 1.0));
+    }
+    let mut q = quad("probe", -Vec3::Z, Vec3::X, Vec3::Y, 0);
+    q.uvs = q.uvs.map(|u| u.into_iter().map(|uv| uv * k).collect());
+    Scene {
+        name: "lod probe".into(),
+        meshes: vec![q],
+        materials: vec![mat("probe", Vec4::ONE, |m| {
+            m.unlit = true;
+            m.base_color_texture = Some(0);
+        })],
+        textures: vec![t],
+        lights: Vec::new(),
+        camera: Some(Camera {
+            eye: Vec3::ZERO,
+            target: -Vec3::Z,
+            up: Vec3::Y,
+            yfov: std::f32::consts::FRAC_PI_2,
+            znear: 0.1,
+            zfar: 10.0,
+        }),
+    }
+}
+
+/// The level of detail from the analytic uv derivatives is the same on both
+/// back ends and is `log2` of the footprint.
+#[test]
+fn mip_level_follows_the_footprint_on_both_back_ends() {
+    let Some(g) = gpu() else { return };
+    for k in [0.5f32, 2.0, 3.0, 40.0, 1000.0] {
+        let scene = lod_probe(k);
+        let o = tweak(opts(Strategy::ABuffer, Backend::Gpu), |o| {
+            o.width = 64;
+            o.height = 64;
+        });
+        let f = g.render(&scene, &o).unwrap();
+        let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
+        let lod = k.log2().clamp(0.0, 6.0);
+        for (i, p) in f.pixels.iter().enumerate() {
+            // f32 cross products, FMA contraction and the GPU's log2 (a few
+            // ulps): ~1e-6 in lod.
+            assert!(
+                (p[0] * 8.0 - lod).abs() < 1e-4,
+                "k = {k}, pixel {i}: GPU lod {}, expected {lod}",
+                p[0] * 8.0
+            );
+        }
+        assert_close(&format!("lod probe k = {k}"), &c, &f);
+    }
+}
+
+/// A finely checkered floor receding to the horizon under a translucent,
+/// alpha-checkered wall seen at a slant: the level of detail varies across
+/// the image, and trilinear filtering must agree where it does.
+#[test]
+fn strategies_agree_on_a_minified_floor() {
+    let floor = Mesh {
+        // 8 repeats of 64 texels over 40 units: magnified near the camera
+        // (about 0.2 texels per pixel), minified to the 1x1 level far off.
+        uvs: Some(vec![
+            Vec2::new(0.0, 8.0),
+            Vec2::new(8.0, 8.0),
+            Vec2::new(8.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ]),
+        ..quad(
+            "floor",
+            Vec3::new(0.0, -1.0, -20.0),
+            Vec3::X * 20.0,
+            Vec3::new(0.0, 0.0, -20.0),
+            0,
+        )
+    };
+    let mut wall = quad(
+        "wall",
+        Vec3::new(0.3, 0.2, -3.0),
+        Vec3::new(1.2, 0.0, -0.9),
+        Vec3::Y,
+        1,
+    );
+    wall.uvs = wall
+        .uvs
+        .map(|u| u.into_iter().map(|uv| uv * 12.0).collect());
+    let scene = Scene {
+        name: "minified floor".into(),
+        meshes: vec![floor, wall],
+        materials: vec![
+            mat("floor", Vec4::ONE, |m| m.base_color_texture = Some(0)),
+            mat("wall", Vec4::new(1.0, 1.0, 1.0, 0.7), |m| {
+                m.base_color_texture = Some(1);
+                m.double_sided = true;
+            }),
+        ],
+        textures: vec![
+            checker("fine", 64, Wrap::Repeat, false),
+            checker("alpha", 32, Wrap::MirroredRepeat, true),
+        ],
+        lights: Vec::new(),
+        camera: Some(Camera {
+            eye: Vec3::new(0.0, 0.5, 1.0),
+            target: Vec3::new(0.0, -0.5, -10.0),
+            up: Vec3::Y,
+            yfov: 1.0,
+            znear: 0.1,
+            zfar: 100.0,
+        }),
+    };
+    case(
+        "minified floor",
+        &scene,
+        &opts(Strategy::ABuffer, Backend::Gpu),
+    );
 }
 
 /// Timings for the report: `cargo test --release --test gpu timing -- --ignored --nocapture`.

@@ -68,6 +68,11 @@ struct StabilityArgs {
     /// Image size WxH (every case is uniform: small is enough).
     #[arg(long, default_value = "8x8", value_parser = parse_size)]
     size: (u32, u32),
+    /// Cases to run, separated by `;` (a case's parameters use commas;
+    /// default: the whole suite, `oit::stability::CASES`), e.g.
+    /// `deep:layers=512;stiff:tau=1,coloured=1`.
+    #[arg(long, value_delimiter = ';')]
+    cases: Vec<String>,
     /// Directory for stability.json.
     #[arg(long)]
     out_dir: PathBuf,
@@ -203,9 +208,14 @@ fn stability(a: StabilityArgs) -> Result<()> {
     use oit::stability;
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("creating {}", a.out_dir.display()))?;
-    let total = stability::CASES.len() * a.backends.len() * stability::STRATEGIES.len() * 2;
+    let cases: Vec<&str> = if a.cases.is_empty() {
+        stability::CASES.to_vec()
+    } else {
+        a.cases.iter().map(String::as_str).collect()
+    };
+    let total = cases.len() * a.backends.len() * stability::STRATEGIES.len() * 2;
     let pb = progress_bar(total as u64);
-    let rows = stability::run_suite(&a.backends, a.size, |m| {
+    let rows = stability::run_suite(&cases, &a.backends, a.size, |m| {
         pb.set_message(m.to_string());
         pb.inc(1);
     })?;
