@@ -150,3 +150,115 @@ fn triangle_crossing_the_camera_plane_renders() {
     assert!(f.stats.fragments > 100, "{}", f.stats.fragments);
     assert_eq!(f.count_invalid(), 0);
 }
+
+/// A floor mesh (y = -1) that runs from behind the camera to far in front,
+/// jittered and triangulated with random diagonals: its edges cross the
+/// near plane, so clipping cuts triangles along edges they share. The
+/// clipper interpolates each edge from its outside vertex (whichever way a
+/// triangle walks it), so the pieces still meet exactly: with one
+/// translucent layer of alpha 0.5, every pixel is covered at most once,
+/// and pixels whose ray meets the floor well inside its extent exactly once.
+fn floor_coverage(n: usize, jitter: &[(f32, f32)], diag: &[bool], eye_y: f32) -> (u32, u32, u32) {
+    let (x0, x1, z0, z1) = (-40.0f32, 40.0f32, 6.0f32, -30.0f32);
+    let mut positions = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let interior = i > 0 && i < n && j > 0 && j < n;
+            let (jx, jz) = if interior {
+                jitter[j * (n + 1) + i]
+            } else {
+                (0.0, 0.0)
+            };
+            let u = (i as f32 + 0.25 * jx) / n as f32;
+            let v = (j as f32 + 0.25 * jz) / n as f32;
+            positions.push(glam::Vec3::new(
+                x0 + u * (x1 - x0),
+                -1.0,
+                z0 + v * (z1 - z0),
+            ));
+        }
+    }
+    let k = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut indices = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let q = [k(i, j), k(i + 1, j), k(i + 1, j + 1), k(i, j + 1)];
+            if diag[j * n + i] {
+                indices.push([q[0], q[1], q[2]]);
+                indices.push([q[0], q[2], q[3]]);
+            } else {
+                indices.push([q[0], q[1], q[3]]);
+                indices.push([q[1], q[2], q[3]]);
+            }
+        }
+    }
+    let mut scene = oit::scene::Scene {
+        materials: vec![unlit(glam::Vec3::ONE, 0.5)],
+        camera: Some(oit::scene::Camera {
+            eye: glam::Vec3::new(0.0, eye_y, 0.0),
+            target: glam::Vec3::new(0.0, eye_y - 0.3, -1.0),
+            ..camera()
+        }),
+        ..Default::default()
+    };
+    scene.meshes.push(oit::scene::Mesh {
+        name: "floor".into(),
+        normals: vec![glam::Vec3::Y; positions.len()],
+        positions,
+        indices,
+        material: 0,
+        ..Default::default()
+    });
+    let f = render(&scene, &opts(Strategy::ABuffer, W, H)).unwrap();
+    let cam = scene.camera.unwrap();
+    let view = cam.view();
+    let proj = cam.projection(W as f32 / H as f32);
+    let inv = (proj * view).inverse();
+    let (mut doubled, mut holes, mut checked) = (0, 0, 0);
+    for y in 0..H {
+        for x in 0..W {
+            let a = f.pixels[(y * W + x) as usize][3];
+            let layers = if a == 0.0 {
+                0
+            } else if (a - 0.5).abs() < 1e-6 {
+                1
+            } else {
+                2
+            };
+            doubled += (layers > 1) as u32;
+            // Where the pixel centre's ray meets the floor.
+            let ndc = glam::Vec2::new(
+                (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
+                1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
+            );
+            let p = inv.project_point3(ndc.extend(0.5));
+            let d = (p - cam.eye).normalize();
+            if d.y >= -1e-3 {
+                continue;
+            }
+            let hit = cam.eye + d * ((-1.0 - cam.eye.y) / d.y);
+            let inside =
+                hit.x > x0 + 1.0 && hit.x < x1 - 1.0 && hit.z < z0 - 1.0 && hit.z > z1 + 1.0;
+            holes += (inside && layers == 0) as u32;
+            checked += inside as u32;
+        }
+    }
+    (doubled, holes, checked)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn near_clipped_shared_edges_stay_watertight(
+        n in 2usize..7,
+        jitter in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0), 64),
+        diag in prop::collection::vec(any::<bool>(), 49),
+        eye_y in 0.05f32..2.0,
+    ) {
+        let (doubled, holes, checked) = floor_coverage(n, &jitter, &diag, eye_y);
+        prop_assert_eq!((doubled, holes), (0, 0));
+        // The floor fills the lower part of the view: the hole check saw pixels.
+        prop_assert!(checked > 50, "only {} pixels checked", checked);
+    }
+}

@@ -115,10 +115,19 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, dist: imp
             scratch.push(a);
         }
         if (da >= 0.0) != (db >= 0.0) {
-            let t = da / (da - db);
+            // From the outside vertex towards the inside one, whichever way
+            // the polygon walks the edge: an edge two triangles share is
+            // then clipped to the same point in both (no crack, no double
+            // coverage), and to the point Mesa's clipper (lavapipe) finds.
+            let (o, i, d_o, d_i) = if da < 0.0 {
+                (a, b, da, db)
+            } else {
+                (b, a, db, da)
+            };
+            let t = d_o / (d_o - d_i);
             scratch.push(ClipVert {
-                p: a.p.lerp(b.p, t),
-                lambda: a.lambda.lerp(b.lambda, t),
+                p: o.p + (i.p - o.p) * t,
+                lambda: o.lambda + (i.lambda - o.lambda) * t,
             });
         }
     }

@@ -82,10 +82,17 @@ fn clip_polygon(poly: ptr<function, ClipPoly>, k: u32) {
             out.n++;
         }
         if (da >= 0.0) != (db >= 0.0) && out.n < MAX_CLIP_VERTS {
-            let t = da / (da - db);
-            // glam's `lerp`: a * (1 - t) + b * t.
-            out.p[out.n] = a * (1.0 - t) + b * t;
-            out.lambda[out.n] = (*poly).lambda[i] * (1.0 - t) + (*poly).lambda[j] * t;
+            // From the outside vertex towards the inside one, as setup.rs.
+            let a_out = da < 0.0;
+            let po = select(b, a, a_out);
+            let pi = select(a, b, a_out);
+            let lo = select((*poly).lambda[j], (*poly).lambda[i], a_out);
+            let li = select((*poly).lambda[i], (*poly).lambda[j], a_out);
+            let d_o = select(db, da, a_out);
+            let d_i = select(da, db, a_out);
+            let t = d_o / (d_o - d_i);
+            out.p[out.n] = po + (pi - po) * t;
+            out.lambda[out.n] = lo + (li - lo) * t;
             out.n++;
         }
     }
