@@ -22,6 +22,9 @@
 
 #![cfg(feature = "gpu")]
 
+mod common;
+use common::lod_probe;
+
 use glam::{Vec2, Vec3, Vec4};
 use oit::gpu::layout::{ConformanceCase, BYTES_PER_FRAGMENT};
 use oit::gpu::{conformance, GpuRenderer};
@@ -1242,47 +1245,6 @@ fn alpha_blend_mode_test_agrees_within_its_known_bound() {
     assert!(rmse_close <= 1e-3, "{rmse_close:e}");
     assert!(d.rmse <= 8e-3, "{d:?}");
     assert_eq!(c.stats.fragments, f.stats.fragments);
-}
-
-/// A fronto-parallel quad filling a 64x64 viewport (90 degree camera at the
-/// origin, quad of half-size 1 at depth 1), its uv spanning `[0, k]`,
-/// textured with a 64x64 probe whose mip level `j` holds `j / 8` in red:
-/// `8 * red` is the level of detail, `log2(k)` clamped to `[0, 6]` (the
-/// CPU's twin is `mip_level_follows_the_screen_footprint` in tests/shading.rs).
-fn lod_probe(k: f32) -> Scene {
-    let n = 64;
-    let mut t = Texture::new(
-        "lod probe",
-        n,
-        n,
-        vec![Vec4::new(0.0, 0.0, 0.0, 1.0); (n * n) as usize],
-        Wrap::Repeat,
-        Wrap::Repeat,
-    );
-    for (j, l) in t.mips.iter_mut().enumerate() {
-        l.texels
-            .fill(Vec4::new((j + 1) as f32 / 8.0, 0.0, 0.0, 1.0));
-    }
-    let mut q = quad("probe", -Vec3::Z, Vec3::X, Vec3::Y, 0);
-    q.uvs = q.uvs.map(|u| u.into_iter().map(|uv| uv * k).collect());
-    Scene {
-        name: "lod probe".into(),
-        meshes: vec![q],
-        materials: vec![mat("probe", Vec4::ONE, |m| {
-            m.unlit = true;
-            m.base_color_texture = Some(0);
-        })],
-        textures: vec![t],
-        lights: Vec::new(),
-        camera: Some(Camera {
-            eye: Vec3::ZERO,
-            target: -Vec3::Z,
-            up: Vec3::Y,
-            yfov: std::f32::consts::FRAC_PI_2,
-            znear: 0.1,
-            zfar: 10.0,
-        }),
-    }
 }
 
 /// The level of detail from the analytic uv derivatives is the same on both

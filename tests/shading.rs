@@ -103,52 +103,6 @@ fn unlit_is_the_base_colour() {
     assert_eq!(f.pixels[5], [0.2, 0.5, 0.7, 1.0]);
 }
 
-/// A fronto-parallel quad filling a 64x64 viewport exactly (`camera()`, a
-/// quad of half-size 1 at depth 1), its uv spanning `[0, k]` on both axes,
-/// textured with a 64x64 probe whose mip level `j` holds the constant
-/// `j / 8` in red (level 0 is 0): each pixel reads `8 * red = lod`, and the
-/// footprint is `k` texels per pixel, so `lod = log2(k)` for `k >= 1`, 0
-/// below (magnified), clamped to the coarsest level (6).
-fn lod_probe(k: f32) -> Scene {
-    use glam::{Vec2, Vec4};
-    use oit::scene::{Texture, Wrap};
-    let n = 64;
-    let mut t = Texture::new(
-        "lod probe",
-        n,
-        n,
-        vec![Vec4::new(0.0, 0.0, 0.0, 1.0); (n * n) as usize],
-        Wrap::Repeat,
-        Wrap::Repeat,
-    );
-    for (j, l) in t.mips.iter_mut().enumerate() {
-        l.texels
-            .fill(Vec4::new((j + 1) as f32 / 8.0, 0.0, 0.0, 1.0));
-    }
-    let mut s = Scene {
-        camera: Some(camera()),
-        textures: vec![t],
-        ..Scene::default()
-    };
-    push_quad(
-        &mut s,
-        -1.0,
-        1.0,
-        Material {
-            unlit: true,
-            base_color_texture: Some(0),
-            ..Material::default()
-        },
-    );
-    s.meshes[0].uvs = Some(vec![
-        Vec2::new(0.0, k),
-        Vec2::new(k, k),
-        Vec2::new(k, 0.0),
-        Vec2::ZERO,
-    ]);
-    s
-}
-
 #[test]
 fn mip_level_follows_the_screen_footprint() {
     for (k, lod) in [
