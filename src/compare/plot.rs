@@ -149,7 +149,20 @@ fn marker<DB: DrawingBackend>(
     };
     match backend {
         "cpu" => area.draw(&Circle::new(at, r, style)),
-        "gpu" => area.draw(&TriangleMarker::new(at, r + 2, style)),
+        // plotters' `TriangleMarker` always fills: a hollow one is its outline.
+        "gpu" if filled => area.draw(&TriangleMarker::new(at, r + 2, style)),
+        "gpu" => {
+            let corner = |deg: f64| {
+                let (s, c) = deg.to_radians().sin_cos();
+                let size = f64::from(r + 2);
+                (
+                    (c * size + f64::from(at.0)).ceil() as i32,
+                    (s * size + f64::from(at.1)).ceil() as i32,
+                )
+            };
+            let (a, b, c) = (corner(-90.0), corner(-210.0), corner(-330.0));
+            area.draw(&PathElement::new(vec![a, b, c, a], style))
+        }
         _ => area.draw(&Rectangle::new(
             [(at.0 - r, at.1 - r), (at.0 + r, at.1 + r)],
             style,
