@@ -209,6 +209,41 @@ fn overlap_area(a: Box2, b: Box2) -> i64 {
 }
 
 /// Draws the error-against-time plot of `sweep` on `root`.
+/// Both plots' chart: log-log axes over `xr` x `yr` with the house grid,
+/// tick labels and axis descriptions.
+#[allow(clippy::type_complexity)]
+fn log_log_chart<'a, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    xr: std::ops::Range<f64>,
+    yr: std::ops::Range<f64>,
+    x_desc: &str,
+    y_desc: &str,
+) -> std::result::Result<
+    ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
+    DrawingAreaErrorKind<DB::ErrorType>,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(20)
+        .margin_right(40)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xr.log_scale(), yr.log_scale())?;
+    chart
+        .configure_mesh()
+        .x_labels(30)
+        .y_labels(30)
+        .x_label_formatter(&|v| log_tick(*v))
+        .y_label_formatter(&|v| log_tick(*v))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(WHITE)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .draw()?;
+    Ok(chart)
+}
+
 fn draw_sweep<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     sweep: &Sweep,
@@ -249,25 +284,13 @@ fn draw_sweep<DB: DrawingBackend>(
 
     let xr = log_range(sweep.runs.iter().map(|r| r.time_ms), 1.5);
     let yr = log_range(sweep.runs.iter().map(plotted_rmse).chain([RMSE_FLOOR]), 3.0);
-    let mut chart = ChartBuilder::on(&sub)
-        .margin(20)
-        .margin_right(40)
-        .x_label_area_size(55)
-        .y_label_area_size(80)
-        .build_cartesian_2d(xr.log_scale(), yr.log_scale())?;
-    chart
-        .configure_mesh()
-        .x_labels(30)
-        .y_labels(30)
-        .x_label_formatter(&|v| log_tick(*v))
-        .y_label_formatter(&|v| log_tick(*v))
-        .x_desc("median wall-clock time per frame (ms, log scale)")
-        .y_desc("RMSE (log scale)")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .light_line_style(WHITE)
-        .bold_line_style(RGBColor(225, 225, 225))
-        .draw()?;
+    let mut chart = log_log_chart(
+        &sub,
+        xr,
+        yr,
+        "median wall-clock time per frame (ms, log scale)",
+        "RMSE (log scale)",
+    )?;
 
     // Pareto front as a staircase, fastest first.
     let mut front: Vec<&SweepRun> = sweep.runs.iter().filter(|r| r.pareto).collect();
@@ -443,25 +466,13 @@ fn draw_scale<DB: DrawingBackend>(
             .flat_map(|p| p.runs.iter().map(|r| r.time_ms)),
         1.5,
     );
-    let mut chart = ChartBuilder::on(&sub)
-        .margin(20)
-        .margin_right(40)
-        .x_label_area_size(55)
-        .y_label_area_size(80)
-        .build_cartesian_2d(xr.clone().log_scale(), yr.clone().log_scale())?;
-    chart
-        .configure_mesh()
-        .x_labels(30)
-        .y_labels(30)
-        .x_label_formatter(&|v| log_tick(*v))
-        .y_label_formatter(&|v| log_tick(*v))
-        .x_desc("translucent fragments in view (log scale)")
-        .y_desc("median wall-clock time per frame (ms, log scale)")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .light_line_style(WHITE)
-        .bold_line_style(RGBColor(225, 225, 225))
-        .draw()?;
+    let mut chart = log_log_chart(
+        &sub,
+        xr.clone(),
+        yr.clone(),
+        "translucent fragments in view (log scale)",
+        "median wall-clock time per frame (ms, log scale)",
+    )?;
 
     let mut series: Vec<(String, String)> = Vec::new();
     for p in &study.points {

@@ -204,25 +204,11 @@ fn refragment(key: vec2<u32>, x: u32, y: u32) -> VsOut {
     let c = clip_tri(tri);
     let flipped = is_flipped(c);
     let w = pixel_weights(c, x, y);
-    var v: VsOut;
+    var v = vs_out_base(prim, tri, m, flipped);
     v.position = vec4<f32>(f32(x) + 0.5, f32(y) + 0.5, bitcast<f32>(key.x), 1.0);
     v.bary = w.persp;
     v.bary_screen = w.screen;
-    v.prim = prim;
-    v.flipped = select(0u, 1u, flipped);
-    v.gouraud_diffuse = vec3<f32>(0.0);
-    v.gouraud_specular = vec3<f32>(0.0);
-    v.flat_diffuse = vec3<f32>(0.0);
-    v.flat_specular = vec3<f32>(0.0);
-    if m.unlit != 0u {
-        return v;
-    }
-    let mode = shading_mode(m);
-    if mode == 0u {
-        let r = flat_lighting(m, tri, face_normal(tri, flipped));
-        v.flat_diffuse = r.diffuse;
-        v.flat_specular = r.specular;
-    } else if mode == 1u {
+    if m.unlit == 0u && shading_mode(m) == 1u {
         let face = face_normal(tri, flipped);
         let r0 = gouraud_lighting(m, tri, 0u, face, flipped);
         let r1 = gouraud_lighting(m, tri, 1u, face, flipped);

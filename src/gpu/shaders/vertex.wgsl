@@ -85,6 +85,25 @@ fn gouraud_lighting(m: GpuMaterial, tri: GpuTriangle, corner: u32, face: vec3<f3
     return illuminate(m, pos, n, fr.t, fr.b, v);
 }
 
+// What the vertex shader and the A-buffer resolve (`refragment`) fill in
+// alike: the primitive, its facing, and flat lighting (one per triangle);
+// position, barycentrics and Gouraud lighting are the caller's.
+fn vs_out_base(prim: u32, tri: GpuTriangle, m: GpuMaterial, flipped: bool) -> VsOut {
+    var out: VsOut;
+    out.prim = prim;
+    out.flipped = select(0u, 1u, flipped);
+    out.gouraud_diffuse = vec3<f32>(0.0);
+    out.gouraud_specular = vec3<f32>(0.0);
+    out.flat_diffuse = vec3<f32>(0.0);
+    out.flat_specular = vec3<f32>(0.0);
+    if m.unlit == 0u && shading_mode(m) == 0u {
+        let r = flat_lighting(m, tri, face_normal(tri, flipped));
+        out.flat_diffuse = r.diffuse;
+        out.flat_specular = r.specular;
+    }
+    return out;
+}
+
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
     let prim = draw_order[vi / 3u];
@@ -94,25 +113,11 @@ fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
     let c = clip_tri(tri);
     let flipped = is_flipped(c);
 
-    var out: VsOut;
+    var out = vs_out_base(prim, tri, m, flipped);
     out.position = select(select(c.c2, c.c1, corner == 1u), c.c0, corner == 0u);
     out.bary = unit3(corner);
     out.bary_screen = unit3(corner);
-    out.prim = prim;
-    out.flipped = select(0u, 1u, flipped);
-    out.gouraud_diffuse = vec3<f32>(0.0);
-    out.gouraud_specular = vec3<f32>(0.0);
-    out.flat_diffuse = vec3<f32>(0.0);
-    out.flat_specular = vec3<f32>(0.0);
-    if m.unlit != 0u {
-        return out;
-    }
-    let mode = shading_mode(m);
-    if mode == 0u {
-        let r = flat_lighting(m, tri, face_normal(tri, flipped));
-        out.flat_diffuse = r.diffuse;
-        out.flat_specular = r.specular;
-    } else if mode == 1u {
+    if m.unlit == 0u && shading_mode(m) == 1u {
         let r = gouraud_lighting(m, tri, corner, face_normal(tri, flipped), flipped);
         out.gouraud_diffuse = r.diffuse;
         out.gouraud_specular = r.specular;
