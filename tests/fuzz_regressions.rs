@@ -56,9 +56,17 @@ fn check_every_strategy(scene: &Scene) {
 /// `w` rounded to a subnormal, `1 / w` overflowed to infinity, and the
 /// snapped coordinate (`i64::MAX`) overflowed the edge function
 /// (`cpu/raster.rs`, "attempt to subtract with overflow"). Fixed in
-/// `cpu/setup.rs`: NDC is clamped to the guard band, and a triangle whose
-/// clipped `w` rounds to zero or below is refused with an error naming it
-/// (never dropped silently).
+/// `cpu/setup.rs`: NDC is clamped, and a triangle whose clipped `w` rounds
+/// to zero or below is refused with an error naming it (never dropped
+/// silently).
+///
+/// Since the CPU clips at the view volume in Mesa's plane order (x and y
+/// before near), the side planes cut off everything behind the eye first
+/// and this input's near-clipped vertices get a normal `w`: the triangle is
+/// drawn, and covers nothing, as it must: its plane passes through the eye,
+/// so it is seen edge-on. (200,000 random triangles through or near the eye
+/// with this near plane found no unplaceable vertex either; the refusal
+/// stays for overflow, `overflowing_clip_coordinates_are_refused`.)
 ///
 /// The panic needs overflow checks, which `--release` turns off (without
 /// the fix this test then passes: the wrapped edge function happens to
@@ -115,6 +123,65 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
         ..Scene::default()
     };
     check_every_strategy(&scene);
+    let f = render(
+        &scene,
+        &RenderOptions {
+            width: 8,
+            height: 8,
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        f.stats.opaque_fragments, 0,
+        "an edge-on triangle covers nothing"
+    );
+    // The same view with the material translucent goes through every
+    // compositor, not only the opaque pass.
+    let mut translucent = scene.clone();
+    translucent.materials[0].alpha_mode = AlphaMode::Blend;
+    check_every_strategy(&translucent);
+}
+
+/// A triangle whose clip-space coordinates overflow f32 (vertices at
+/// 3e38, finite and so valid) cannot be placed: the render is refused with
+/// an error naming the triangle and the overflow, never drawn from NaN
+/// window coordinates nor dropped silently.
+#[test]
+fn overflowing_clip_coordinates_are_refused() {
+    let scene = Scene {
+        name: "overflow".into(),
+        meshes: vec![Mesh {
+            name: "huge".into(),
+            positions: vec![
+                Vec3::new(3e38, 0.0, -3e38),
+                Vec3::new(-3e38, 1.0, -3e38),
+                Vec3::new(0.0, 3e38, -1.0),
+            ],
+            normals: vec![Vec3::Z; 3],
+            indices: vec![[0, 1, 2]],
+            material: 0,
+            ..Mesh::default()
+        }],
+        materials: vec![Material {
+            name: "white".into(),
+            base_color: Vec4::ONE,
+            unlit: true,
+            double_sided: true,
+            ..Material::default()
+        }],
+        camera: Some(Camera {
+            eye: Vec3::ZERO,
+            target: Vec3::new(0.0, 0.0, -1.0),
+            up: Vec3::Y,
+            yfov: 1.0,
+            znear: 0.1,
+            zfar: 3.4e38,
+        }),
+        ..Scene::default()
+    };
+    scene.validate().expect("finite coordinates are valid");
+    check_every_strategy(&scene);
     let e = render(
         &scene,
         &RenderOptions {
@@ -126,16 +193,11 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
     .unwrap_err()
     .to_string();
     assert!(
-        e.contains("mesh 0 (\"fuzz mesh 0\") triangle 0 (primitive 0)")
+        e.contains("mesh 0 (\"huge\") triangle 0 (primitive 0)")
             && e.contains("cannot be placed on screen in f32")
-            && e.contains("znear = 2.369447e-38"),
+            && e.contains("overflow f32"),
         "{e}"
     );
-    // The same view with the material translucent goes through every
-    // compositor, not only the opaque pass.
-    let mut translucent = scene.clone();
-    translucent.materials[0].alpha_mode = AlphaMode::Blend;
-    check_every_strategy(&translucent);
 }
 
 /// `scene_render`, crash-c1c68366: Gouraud shading of a vertex normal

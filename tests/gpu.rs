@@ -17,8 +17,9 @@
 //!   (depth, primitive id) order of a few pixels on the crossing line can
 //!   flip, which changes their colour by far more than 1/255 (hence a
 //!   count of pixels rather than a maximum);
-//! * edge coverage can differ where a vertex's float screen position
-//!   rounds to a different 1/256 sub-pixel step (see `coverage_matches`).
+//! * on another GPU than lavapipe, edge coverage can differ where a
+//!   vertex's float screen position rounds to a different 1/256 sub-pixel
+//!   step: the CPU rounds as lavapipe does (`coverage_matches`).
 
 #![cfg(feature = "gpu")]
 
@@ -331,8 +332,9 @@ fn layers_scene() -> Scene {
     ];
     let (x, y) = (Vec3::X, Vec3::Y);
     let meshes = vec![
-        // Half extent 1.5, not 2: see `lavapipe_shared_edge_crack`.
-        quad("backdrop", Vec3::new(0.0, 0.0, -1.0), x * 1.5, y * 1.5, 0),
+        // Half extent 2: past the frame's edges (see
+        // `shared_edge_past_the_viewport_is_watertight_on_both`).
+        quad("backdrop", Vec3::new(0.0, 0.0, -1.0), x * 2.0, y * 2.0, 0),
         quad("red", Vec3::new(-0.3, 0.2, 0.0), x * 0.8, y * 0.6, 1),
         quad("green", Vec3::new(0.3, -0.1, 0.3), x * 0.7, y * 0.8, 2),
         quad(
@@ -742,11 +744,16 @@ fn no_adapter_is_a_clear_error_and_auto_falls_back() {
 
 /// Random triangles, unlit opaque white on black, one per frame so that
 /// overlaps cannot hide a difference: the covered masks must be equal.
+/// Three sets: triangles mostly inside the frame, triangles reaching far
+/// past its edges (clipped at the view volume's x and y planes), and
+/// triangles crossing the camera plane (clipped at the near plane too).
+/// Where a clipped vertex lands is f32 rounding that Vulkan leaves to the
+/// implementation: `cpu/setup.rs` rounds as lavapipe does (module docs).
 #[test]
 fn coverage_matches() {
     let Some(g) = gpu() else { return };
     let mut rng = 0x2545_f491_4f6c_dd1du64;
-    let mut next = || {
+    let mut next = move || {
         rng ^= rng << 13;
         rng ^= rng >> 7;
         rng ^= rng << 17;
@@ -764,78 +771,92 @@ fn coverage_matches() {
         znear: 0.1,
         zfar: 10.0,
     };
-    let (mut mismatched, mut covered) = (0usize, 0usize);
-    let mut scenes = 0;
-    while scenes < 40 {
-        let mut p = || Vec3::new(next() * 3.0 - 1.5, next() * 3.0 - 1.5, next() * 2.0 - 1.0);
-        let (a, b, c) = (p(), p(), p());
-        if (b - a).cross(c - a).length() < 1e-3 {
-            continue;
+    // (name, triangles, half extent in x and y, z range); the eye is at z = 3.
+    let sets = [
+        ("inside", 40, 1.5, (-1.0, 1.0)),
+        ("past the edges", 120, 8.0, (-2.0, 2.0)),
+        ("across the camera plane", 120, 4.0, (-3.0, 6.0)),
+    ];
+    let mut total = 0;
+    for (set, count, extent, (z0, z1)) in sets {
+        let (mut mismatched, mut covered, mut scenes) = (0usize, 0usize, 0);
+        while scenes < count {
+            let mut p = || {
+                Vec3::new(
+                    (next() * 2.0 - 1.0) * extent,
+                    (next() * 2.0 - 1.0) * extent,
+                    z0 + next() * (z1 - z0),
+                )
+            };
+            let (a, b, c) = (p(), p(), p());
+            if (b - a).cross(c - a).length() < 1e-3 {
+                continue;
+            }
+            scenes += 1;
+            let mesh = Mesh {
+                name: "tri".into(),
+                positions: vec![a, b, c],
+                normals: vec![Vec3::Z; 3],
+                indices: vec![[0, 1, 2]],
+                material: 0,
+                ..Default::default()
+            };
+            let scene = Scene {
+                name: "tri".into(),
+                meshes: vec![mesh],
+                materials: vec![white.clone()],
+                camera: Some(cam),
+                ..Default::default()
+            };
+            let o = tweak(RenderOptions::default(), |o| {
+                o.width = 97;
+                o.height = 61;
+            });
+            let cpu = oit::render(&scene, &o).unwrap();
+            let gf = g
+                .render(
+                    &scene,
+                    &tweak(o, |o| {
+                        o.backend = Backend::Gpu;
+                    }),
+                )
+                .unwrap();
+            for (p, q) in cpu.pixels.iter().zip(&gf.pixels) {
+                let (pc, qc) = (p[0] > 0.5, q[0] > 0.5);
+                covered += pc as usize;
+                mismatched += (pc != qc) as usize;
+            }
         }
-        scenes += 1;
-        let mesh = Mesh {
-            name: "tri".into(),
-            positions: vec![a, b, c],
-            normals: vec![Vec3::Z; 3],
-            indices: vec![[0, 1, 2]],
-            material: 0,
-            ..Default::default()
-        };
-        let scene = Scene {
-            name: "tri".into(),
-            meshes: vec![mesh],
-            materials: vec![white.clone()],
-            camera: Some(cam),
-            ..Default::default()
-        };
-        let o = tweak(RenderOptions::default(), |o| {
-            o.width = 97;
-            o.height = 61;
-        });
-        let cpu = oit::render(&scene, &o).unwrap();
-        let gf = g
-            .render(
-                &scene,
-                &tweak(o, |o| {
-                    o.backend = Backend::Gpu;
-                }),
-            )
-            .unwrap();
-        for (p, q) in cpu.pixels.iter().zip(&gf.pixels) {
-            let (pc, qc) = (p[0] > 0.5, q[0] > 0.5);
-            covered += pc as usize;
-            mismatched += (pc != qc) as usize;
-        }
+        println!(
+            "coverage, {set}: {mismatched} pixels differ out of {covered} covered \
+             ({count} random triangles, 97x61)"
+        );
+        total += mismatched;
     }
-    println!("coverage: {mismatched} pixels differ out of {covered} covered (40 random triangles, 97x61)");
-    assert_eq!(mismatched, 0);
+    assert_eq!(total, 0);
 }
 
-/// A known lavapipe artifact, kept visible rather than hidden: the layers
-/// scene's backdrop at half extent 2 (a quad reaching past the frame's left
-/// edge) leaves one pixel on its shared diagonal uncovered by both of its
-/// triangles on llvmpipe (at 128x128, pixel (3, 38)); the CPU's exact
-/// fixed-point edges cover it once. Scales 0.5, 0.75, 1.5, 3 and 10 show
-/// no difference, random triangles none either (`coverage_matches`). One
-/// pixel of error ~0.7 alone makes an RMSE of 5e-3 at 128x128, so the
-/// shared comparison scenes avoid this exact geometry; this test bounds it.
+/// A quad reaching past the frame's left edge, split along its diagonal:
+/// both back ends cover each pixel of the diagonal once. Before the CPU
+/// clipped at the view volume as lavapipe does (it clipped at a guard band
+/// 4x the viewport), the two disagreed on one pixel of it at 128x128
+/// ((3, 38), uncovered on the GPU, whose clipped vertices the CPU did not
+/// reproduce), so the layers scene had avoided this exact geometry.
 #[test]
-fn lavapipe_shared_edge_crack() {
+fn shared_edge_past_the_viewport_is_watertight_on_both() {
     let Some(g) = gpu() else { return };
     let mut scene = layers_scene();
     scene.meshes.truncate(1);
-    for p in &mut scene.meshes[0].positions {
-        *p = Vec3::new(p.x * 2.0 / 1.5, p.y * 2.0 / 1.5, p.z);
-    }
     let o = opts(Strategy::ABuffer, Backend::Gpu);
     let cpu = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
     let gf = g.render(&scene, &o).unwrap();
     let d = diff(&cpu, &gf);
     println!(
-        "shared-edge crack: {} pixels differ by more than 1/255 ({d:?})",
+        "shared edge past the viewport: {} pixels differ by more than 1/255 ({d:?})",
         d.bad_pixels
     );
-    assert!(d.bad_pixels <= 1, "{d:?}");
+    assert_eq!(d.bad_pixels, 0, "{d:?}");
+    assert_eq!(cpu.stats.opaque_fragments, gf.stats.opaque_fragments);
 }
 
 // ---- test 3: WGSL shading conformance ----
@@ -1184,7 +1205,12 @@ fn abuffer_on_deep_preset() {
     assert_eq!(cpu.stats.fragments, g.stats.fragments);
 }
 
-/// The shared glTF files, once the loader has landed (it is a stub until then).
+/// Both shared glTF files, every strategy. AlphaBlendModeTest was the one
+/// that missed the tolerance (RMSE 8.1e-3 before mipmapping, 6.5e-3 after,
+/// from one coverage tie at (95, 90) on an edge whose far vertex is off
+/// screen) until the CPU clipped at the view volume as lavapipe does; the
+/// fragment counts `case` compares show both back ends now cover the same
+/// pixels.
 #[test]
 fn strategies_agree_on_gltf_files() {
     if gpu().is_none() {
@@ -1194,57 +1220,12 @@ fn strategies_agree_on_gltf_files() {
     let mut duck = oit::scene::gltf::load(&dir.join("Duck.glb")).unwrap();
     duck.force_alpha(0.5).unwrap();
     case("Duck.glb", &duck, &opts(Strategy::ABuffer, Backend::Gpu));
-}
-
-/// AlphaBlendModeTest meets the tolerance's pixel count but not its RMSE,
-/// and the one pixel that breaks it is a coverage tie, not shading.
-/// Measured on lavapipe at 128x128:
-/// * before mipmapping: RMSE 8.1e-3, 104 pixels (0.63%) above 1/255: the
-///   bed's 1024-texel text was minified about 8x from the base level, so
-///   sub-texel uv differences between the rasterizers showed as 1/255 steps;
-/// * with trilinear mipmapping: 1 pixel above 1/255 (0.006%), and RMSE
-///   6.5e-3 all from that pixel: the other 16383 give 6.0e-5. The pixel,
-///   (95, 90), is background on the CPU and the bed (~0.98) on the GPU: its
-///   centre lies 0.12 of a 1/256 sub-pixel step outside the bed's long
-///   bottom edge on the CPU, an edge whose far vertex is off screen, so a
-///   last-bit difference in where the two back ends put (or clip) that
-///   edge flips it (the file's module docs list such edge pixels).
-///
-/// (At 384x384: before RMSE 3.4e-3, 170 pixels = 0.12%; after RMSE 2.9e-3,
-/// 6 pixels = 0.004%, also coverage and alpha-mask flips, 5.2e-5 without them.)
-/// Bounds: the project's pixel count (0.1%) and RMSE 1e-3 over the pixels
-/// within 1/255; over all pixels RMSE <= 8e-3, 25% above the measured 6.5e-3.
-#[test]
-fn alpha_blend_mode_test_agrees_within_its_known_bound() {
-    let Some(g) = gpu() else { return };
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let scene = oit::scene::gltf::load(&dir.join("AlphaBlendModeTest.glb")).unwrap();
-    let o = opts(Strategy::ABuffer, Backend::Gpu);
-    let c = render(&scene, &tweak(o.clone(), |o| o.backend = Backend::Cpu));
-    let f = g.render(&scene, &o).unwrap();
-    let d = diff(&c, &f);
-    // RMSE over the pixels that differ by at most 1/255 in every channel.
-    let close: Vec<f64> = c
-        .pixels
-        .iter()
-        .zip(&f.pixels)
-        .map(|(p, q)| (0..4).map(|k| (p[k] - q[k]) as f64).collect::<Vec<_>>())
-        .filter(|e| e.iter().all(|x| x.abs() <= 1.0 / 255.0))
-        .flatten()
-        .collect();
-    let rmse_close = (close.iter().map(|x| x * x).sum::<f64>() / close.len() as f64).sqrt();
-    println!(
-        "AlphaBlendModeTest.glb abuffer: RMSE {:.2e}, {} pixels > 1/255, RMSE without them {rmse_close:.2e} ({d:?})",
-        d.rmse, d.bad_pixels
+    let alpha = oit::scene::gltf::load(&dir.join("AlphaBlendModeTest.glb")).unwrap();
+    case(
+        "AlphaBlendModeTest.glb",
+        &alpha,
+        &opts(Strategy::ABuffer, Backend::Gpu),
     );
-    assert_eq!(f.count_invalid(), 0);
-    assert!(
-        d.bad_pixels as f64 <= 0.001 * c.pixels.len() as f64,
-        "{d:?}"
-    );
-    assert!(rmse_close <= 1e-3, "{rmse_close:e}");
-    assert!(d.rmse <= 8e-3, "{d:?}");
-    assert_eq!(c.stats.fragments, f.stats.fragments);
 }
 
 /// The level of detail from the analytic uv derivatives is the same on both

@@ -19,10 +19,13 @@ pub const ONE: i64 = 1 << SUBPIXEL_BITS;
 /// Tile edge in pixels.
 pub const TILE: u32 = 32;
 
-/// Snaps a screen coordinate (pixels) to fixed point, rounding to nearest.
+/// Snaps a screen coordinate (pixels) to fixed point, to nearest with
+/// halves to even, rounded as llvmpipe rounds it (Vulkan leaves the
+/// rounding to the implementation): the offset to the pixel centre is taken
+/// off in f32 first, so a position the subtraction rounds snaps as there.
 #[inline]
 pub fn snap(v: f32) -> i64 {
-    (v as f64 * ONE as f64).round() as i64
+    ((v - 0.5) * ONE as f32).round_ties_even() as i64 + ONE / 2
 }
 
 /// A screen triangle ready to rasterize: fixed-point vertices in an order

@@ -2,14 +2,29 @@
 //! homogeneous clipping, facing and culling, per-triangle and per-vertex
 //! lighting (flat and Gouraud), and the screen triangles the rasterizer walks.
 //!
-//! Clipping is Sutherland-Hodgman in homogeneous coordinates against the
-//! near (`z >= 0`) and far (`z <= w`) planes, which makes triangles crossing
-//! the camera plane correct, and against a guard band `|x|, |y| <= G w`
-//! that keeps fixed-point coordinates small; the band lies outside the
-//! viewport, so it changes no coverage. Every clipped vertex carries its
-//! barycentric coordinates in the original triangle, interpolated linearly
-//! in clip space, so attributes are always interpolated from the original
-//! three vertices.
+//! Clipping is Sutherland-Hodgman in homogeneous coordinates against
+//! Vulkan's view volume, `|x|, |y| <= w`, `0 <= z <= w`, which makes
+//! triangles crossing the camera plane correct and keeps fixed-point
+//! coordinates small. Every clipped vertex carries its barycentric
+//! coordinates in the original triangle, interpolated linearly in clip
+//! space, so attributes are always interpolated from the original three
+//! vertices.
+//!
+//! In exact arithmetic clipping at the view volume or at any guard band
+//! outside it covers the same pixels; in f32 a clipped vertex is rounded,
+//! which moves its edges by a last bit and can flip a pixel centre that
+//! lies within a 1/256-pixel step of them. Where Vulkan leaves that
+//! rounding to the implementation, this file rounds as Mesa's draw module
+//! and llvmpipe do (lavapipe is the GPU the tests run on; llvmpipe
+//! enables no guard band when a depth buffer or a non-8-bit target is
+//! bound, which is every pass here): planes in Mesa's order (x, y, near,
+//! far), only the planes some original vertex lies outside, each new
+//! vertex interpolated from the edge's end nearer the plane, window
+//! coordinates `x / w * s + t` rounded once per operation for new
+//! vertices and fused (`mul_add`) for original ones, as llvmpipe's JIT
+//! fuses them, and [`snap`] as llvmpipe snaps. Measured on lavapipe: the
+//! CPU and GPU then cover the same pixels on the shared glTF files, the
+//! presets and triangles reaching past the viewport (`tests/gpu.rs`).
 
 use super::raster::{snap, ScreenTri};
 use crate::scene::{Light, Mesh, Scene, ShadingMode};
@@ -18,8 +33,10 @@ use crate::shading::interpolate::{orthonormal_tangent, tangent_frame};
 use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
 
-/// Guard band, in multiples of the viewport's half extent.
-const GUARD: f32 = 4.0;
+/// NDC bound a window coordinate is clamped to. After clipping every
+/// vertex is within `[-1, 1]` up to rounding; the clamp only bounds the
+/// fixed-point coordinates of a vertex whose `w` is too small for f32.
+const NDC_BOUND: f32 = 2.0;
 
 /// How a triangle is lit.
 #[derive(Clone, Debug)]
@@ -92,7 +109,8 @@ pub struct Prepared<'a> {
     /// Viewport height.
     pub height: u32,
     /// Primitives that cannot be placed on screen in f32, with the `w` a
-    /// clipped vertex rounded to (see `SetupCtx::setup`). Renders refuse a
+    /// clipped vertex rounded to, NaN when the clip-space coordinates
+    /// overflowed (see `SetupCtx::setup`). Renders refuse a
     /// scene with any ([`Prepared::check_placeable`]) rather than drop them.
     pub unplaceable: Vec<(u32, f32)>,
 }
@@ -101,37 +119,96 @@ pub struct Prepared<'a> {
 struct ClipVert {
     p: Vec4,
     lambda: Vec3,
+    /// A vertex of the triangle, not one clipping made (their window
+    /// coordinates round differently, see the module docs).
+    original: bool,
 }
 
-fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, dist: impl Fn(Vec4) -> f32) {
-    if poly.iter().all(|v| dist(v.p) >= 0.0) {
-        return;
+/// Signed distance of `p` to view-volume plane `k` (inside when `>= 0`),
+/// planes in Mesa's order: `x <= w`, `x >= -w`, `y <= w`, `y >= -w`,
+/// `z >= 0`, `z <= w`.
+#[inline]
+pub(crate) fn plane_dist(k: u32, p: Vec4) -> f32 {
+    match k {
+        0 => p.w - p.x,
+        1 => p.x + p.w,
+        2 => p.w - p.y,
+        3 => p.y + p.w,
+        4 => p.z,
+        _ => p.w - p.z,
     }
+}
+
+/// The planes (bit `k` for plane `k`) that some of `clip` lies strictly
+/// outside; NaN distances set no bit.
+pub(crate) fn outside_mask(clip: &[Vec4; 3]) -> u32 {
+    (0..6)
+        .filter(|&k| clip.iter().any(|&c| plane_dist(k, c) < 0.0))
+        .fold(0, |m, k| m | (1 << k))
+}
+
+/// Clips `poly` against plane `k`. `Err` when a distance is NaN (a vertex
+/// overflowed f32), which no plane can place.
+fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -> Result<(), ()> {
     scratch.clear();
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-        let (da, db) = (dist(a.p), dist(b.p));
-        if da >= 0.0 {
-            scratch.push(a);
+    let n = poly.len();
+    for i in 0..n {
+        let (prev, cur) = (poly[i], poly[(i + 1) % n]);
+        let (dp_prev, dp) = (plane_dist(k, prev.p), plane_dist(k, cur.p));
+        if dp.is_nan() || dp_prev.is_nan() {
+            return Err(());
         }
-        if (da >= 0.0) != (db >= 0.0) {
-            // From the outside vertex towards the inside one, whichever way
-            // the polygon walks the edge: an edge two triangles share is
-            // then clipped to the same point in both (no crack, no double
-            // coverage), and to the point Mesa's clipper (lavapipe) finds.
-            let (o, i, d_o, d_i) = if da < 0.0 {
-                (a, b, da, db)
+        let crosses = if dp_prev >= 0.0 {
+            scratch.push(prev);
+            dp < 0.0
+        } else {
+            dp >= 0.0
+        };
+        if crosses {
+            // From the end nearer the plane (the inside end on a tie),
+            // whichever way the polygon walks the edge: an edge two
+            // triangles share is clipped to the same point in both (no
+            // crack, no double coverage), the point Mesa's clipper finds.
+            let denom = dp - dp_prev;
+            let (base, other, t) = if dp < 0.0 {
+                if -dp < dp_prev {
+                    (cur, prev, dp / denom)
+                } else {
+                    (prev, cur, -dp_prev / denom)
+                }
+            } else if -dp_prev < dp {
+                (prev, cur, -dp_prev / denom)
             } else {
-                (b, a, db, da)
+                (cur, prev, dp / denom)
             };
-            let t = d_o / (d_o - d_i);
             scratch.push(ClipVert {
-                p: o.p + (i.p - o.p) * t,
-                lambda: o.lambda + (i.lambda - o.lambda) * t,
+                p: base.p + (other.p - base.p) * t,
+                lambda: base.lambda + (other.lambda - base.lambda) * t,
+                original: false,
             });
         }
     }
     std::mem::swap(poly, scratch);
+    Ok(())
+}
+
+/// Window coordinates (pixels, y down) of clip-space `p`: Vulkan's
+/// viewport transform `x_d * s + t` with wgpu's flipped viewport
+/// (`s_y = -h / 2`), fused for an original vertex, see the module docs.
+#[inline]
+pub(crate) fn window_xy(p: Vec4, width: u32, height: u32, original: bool) -> (f32, f32) {
+    let iw = 1.0 / p.w;
+    let (nx, ny) = (
+        (p.x * iw).clamp(-NDC_BOUND, NDC_BOUND),
+        (p.y * iw).clamp(-NDC_BOUND, NDC_BOUND),
+    );
+    let (sx, tx) = (width as f32 * 0.5, width as f32 * 0.5);
+    let (sy, ty) = (height as f32 * -0.5, height as f32 * 0.5);
+    if original {
+        (nx.mul_add(sx, tx), ny.mul_add(sy, ty))
+    } else {
+        (nx * sx + tx, ny * sy + ty)
+    }
 }
 
 /// Tangents for a mesh: from the file, else per-triangle from the UV
@@ -271,6 +348,17 @@ impl<'a> Prepared<'a> {
         };
         let mesh = self.first_prim.partition_point(|&f| f <= prim) - 1;
         let cam = self.scene.camera_or_framing();
+        let why = if w.is_nan() {
+            "its clip-space coordinates overflow f32 (a vertex too far from the camera \
+             for the projection); move the geometry closer or scale the scene down"
+                .to_string()
+        } else {
+            format!(
+                "clipped to the near plane (znear = {:e}) a vertex's w rounds to {w:e}; move \
+                 the near plane out or the geometry away from the camera plane",
+                cam.znear
+            )
+        };
         Err(crate::Error::InvalidScene {
             location: format!(
                 "mesh {mesh} (\"{}\") triangle {} (primitive {prim})",
@@ -278,10 +366,7 @@ impl<'a> Prepared<'a> {
                 prim - self.first_prim[mesh]
             ),
             message: format!(
-                "cannot be placed on screen in f32: clipped to the near plane (znear = {:e}) \
-                 a vertex's w rounds to {w:e}; {} triangle(s) in all. Move the near plane \
-                 out or the geometry away from the camera plane",
-                cam.znear,
+                "cannot be placed on screen in f32: {why} ({} triangle(s) in all)",
                 self.unplaceable.len()
             ),
         })
@@ -321,27 +406,24 @@ impl SetupCtx<'_> {
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
         let clip = pos.map(|p| self.vp * p.extend(1.0));
-        let mut poly: Vec<ClipVert> = vec![
-            ClipVert {
-                p: clip[0],
-                lambda: Vec3::X,
-            },
-            ClipVert {
-                p: clip[1],
-                lambda: Vec3::Y,
-            },
-            ClipVert {
-                p: clip[2],
-                lambda: Vec3::Z,
-            },
-        ];
+        let mut poly: Vec<ClipVert> = [Vec3::X, Vec3::Y, Vec3::Z]
+            .iter()
+            .zip(clip)
+            .map(|(&lambda, p)| ClipVert {
+                p,
+                lambda,
+                original: true,
+            })
+            .collect();
         let mut scratch = Vec::with_capacity(9);
-        clip_polygon(&mut poly, &mut scratch, |p| p.z);
-        clip_polygon(&mut poly, &mut scratch, |p| p.w - p.z);
-        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w - p.x);
-        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w + p.x);
-        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w - p.y);
-        clip_polygon(&mut poly, &mut scratch, |p| GUARD * p.w + p.y);
+        let mut mask = outside_mask(&clip);
+        while mask != 0 && poly.len() >= 3 {
+            let k = mask.trailing_zeros();
+            mask &= mask - 1;
+            if clip_polygon(&mut poly, &mut scratch, k).is_err() {
+                return Err(f32::NAN);
+            }
+        }
         if poly.len() < 3 {
             return Ok((None, Vec::new()));
         }
@@ -353,29 +435,20 @@ impl SetupCtx<'_> {
         // meaningless and whose NDC is far outside the band, which overflowed
         // the rasterizer's i64 edge functions (found by fuzzing). f32 cannot
         // place such a vertex: the triangle is reported (`unplaceable`) and
-        // the render refused, never drawn without it. Otherwise NDC is clamped to the band,
-        // which moves only vertices that rounding put outside it, all off
-        // screen, so it changes no coverage.
+        // the render refused, never drawn without it. Otherwise NDC is
+        // clamped to `NDC_BOUND`, which moves no vertex clipping left.
         if let Some(v) = poly
             .iter()
             .find(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
         {
             return Err(v.p.w);
         }
-        let (w, h) = (self.width as f32, self.height as f32);
-        // Viewport transform: NDC y up to framebuffer y down, pixel units.
         let screen: Vec<(i64, i64, f32, f32)> = poly
             .iter()
             .map(|v| {
                 let iw = 1.0 / v.p.w;
-                let band = |c: f32| (c * iw).clamp(-GUARD, GUARD);
-                let (nx, ny, nz) = (band(v.p.x), band(v.p.y), v.p.z * iw);
-                (
-                    snap((nx + 1.0) * 0.5 * w),
-                    snap((1.0 - ny) * 0.5 * h),
-                    nz.clamp(0.0, 1.0),
-                    iw,
-                )
+                let (x, y) = window_xy(v.p, self.width, self.height, v.original);
+                (snap(x), snap(y), (v.p.z * iw).clamp(0.0, 1.0), iw)
             })
             .collect();
         let mut subs = Vec::new();

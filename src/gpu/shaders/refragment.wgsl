@@ -5,12 +5,15 @@
 // and the viewport transform) and `weights` in src/cpu/shade.rs:
 //
 // 1. The triangle is clipped as the CPU clips it (Sutherland-Hodgman in
-//    homogeneous coordinates against the near `z >= 0`, far `z <= w` and
-//    guard-band `|x|, |y| <= 4 w` planes), each clipped vertex carrying its
-//    barycentrics in the original triangle (`lambda`), interpolated linearly
-//    in clip space. A triangle inside every plane is one piece, itself.
-// 2. The polygon's vertices go to the screen as on the CPU (NDC clamped to
-//    the band, y flipped, snapped to 1/256 pixel); the fan piece
+//    homogeneous coordinates against the view volume `|x|, |y| <= w`,
+//    `0 <= z <= w`, planes in Mesa's order, only those an original vertex
+//    is outside, new vertices from the edge's end nearer the plane), each
+//    clipped vertex carrying its barycentrics in the original triangle
+//    (`lambda`), interpolated linearly in clip space. A triangle inside
+//    every plane is one piece, itself.
+// 2. The polygon's vertices go to the screen as on the CPU (`window_xy`:
+//    the viewport transform, fused for original vertices; snapped to 1/256
+//    pixel as `raster::snap`); the fan piece
 //    (0, k, k + 1) containing the pixel centre (x + 0.5, y + 0.5) gives the
 //    screen weights `s`, perspective-corrected with the vertices' 1/w as
 //    `perspective_correct` does, and both sets are mapped through `lambda`
@@ -26,7 +29,8 @@
 // whose weights agree there up to rounding; depth is the key's (the
 // hardware rasterizer's, which the count and opaque passes also used).
 
-const GUARD: f32 = 4.0;
+// setup.rs `NDC_BOUND`.
+const NDC_BOUND: f32 = 2.0;
 // A triangle clipped by six planes has at most 3 + 6 vertices.
 const MAX_CLIP_VERTS: u32 = 9u;
 
@@ -34,87 +38,111 @@ struct ClipPoly {
     n: u32,
     p: array<vec4<f32>, 9>,
     lambda: array<vec3<f32>, 9>,
+    // 1 for a vertex of the triangle, 0 for one clipping made.
+    original: array<u32, 9>,
 }
 
-// Signed distance to clip plane `k` (inside when >= 0), in the CPU's order.
+// setup.rs `plane_dist`: signed distance to view-volume plane `k` (inside
+// when >= 0), in Mesa's order.
 fn clip_dist(k: u32, p: vec4<f32>) -> f32 {
     var d: f32;
     switch k {
-        case 0u: { d = p.z; }
-        case 1u: { d = p.w - p.z; }
-        case 2u: { d = GUARD * p.w - p.x; }
-        case 3u: { d = GUARD * p.w + p.x; }
-        case 4u: { d = GUARD * p.w - p.y; }
-        default: { d = GUARD * p.w + p.y; }
+        case 0u: { d = p.w - p.x; }
+        case 1u: { d = p.x + p.w; }
+        case 2u: { d = p.w - p.y; }
+        case 3u: { d = p.y + p.w; }
+        case 4u: { d = p.z; }
+        default: { d = p.w - p.z; }
     }
     return d;
 }
 
-fn inside_all_planes(p: vec4<f32>) -> bool {
-    var inside = true;
+// setup.rs `outside_mask`: bit k when a vertex is outside plane k.
+fn outside_mask(c: ClipTri) -> u32 {
+    var mask = 0u;
     for (var k = 0u; k < 6u; k++) {
-        inside = inside && clip_dist(k, p) >= 0.0;
+        if clip_dist(k, c.c0) < 0.0 || clip_dist(k, c.c1) < 0.0 || clip_dist(k, c.c2) < 0.0 {
+            mask |= 1u << k;
+        }
     }
-    return inside;
+    return mask;
 }
 
 // setup.rs `clip_polygon` against plane `k`.
 fn clip_polygon(poly: ptr<function, ClipPoly>, k: u32) {
     let n = (*poly).n;
-    var all_in = true;
-    for (var i = 0u; i < n; i++) {
-        all_in = all_in && clip_dist(k, (*poly).p[i]) >= 0.0;
-    }
-    if all_in {
-        return;
-    }
     var out: ClipPoly;
     out.n = 0u;
     for (var i = 0u; i < n; i++) {
         let j = select(i + 1u, 0u, i + 1u == n);
-        let a = (*poly).p[i];
-        let b = (*poly).p[j];
-        let da = clip_dist(k, a);
-        let db = clip_dist(k, b);
-        if da >= 0.0 && out.n < MAX_CLIP_VERTS {
-            out.p[out.n] = a;
-            out.lambda[out.n] = (*poly).lambda[i];
-            out.n++;
+        let prev = (*poly).p[i];
+        let cur = (*poly).p[j];
+        let dp_prev = clip_dist(k, prev);
+        let dp = clip_dist(k, cur);
+        var crosses = dp >= 0.0;
+        if dp_prev >= 0.0 {
+            crosses = dp < 0.0;
+            if out.n < MAX_CLIP_VERTS {
+                out.p[out.n] = prev;
+                out.lambda[out.n] = (*poly).lambda[i];
+                out.original[out.n] = (*poly).original[i];
+                out.n++;
+            }
         }
-        if (da >= 0.0) != (db >= 0.0) && out.n < MAX_CLIP_VERTS {
-            // From the outside vertex towards the inside one, as setup.rs.
-            let a_out = da < 0.0;
-            let po = select(b, a, a_out);
-            let pi = select(a, b, a_out);
-            let lo = select((*poly).lambda[j], (*poly).lambda[i], a_out);
-            let li = select((*poly).lambda[i], (*poly).lambda[j], a_out);
-            let d_o = select(db, da, a_out);
-            let d_i = select(da, db, a_out);
-            let t = d_o / (d_o - d_i);
-            out.p[out.n] = po + (pi - po) * t;
-            out.lambda[out.n] = lo + (li - lo) * t;
+        if crosses && out.n < MAX_CLIP_VERTS {
+            // From the end nearer the plane (the inside end on a tie).
+            let denom = dp - dp_prev;
+            var from_cur: bool;
+            var t: f32;
+            if dp < 0.0 {
+                from_cur = -dp < dp_prev;
+            } else {
+                from_cur = !(-dp_prev < dp);
+            }
+            if from_cur {
+                t = dp / denom;
+            } else {
+                t = -dp_prev / denom;
+            }
+            let pb = select(prev, cur, from_cur);
+            let po = select(cur, prev, from_cur);
+            let lb = select((*poly).lambda[i], (*poly).lambda[j], from_cur);
+            let lo = select((*poly).lambda[j], (*poly).lambda[i], from_cur);
+            out.p[out.n] = pb + (po - pb) * t;
+            out.lambda[out.n] = lb + (lo - lb) * t;
+            out.original[out.n] = 0u;
             out.n++;
         }
     }
     *poly = out;
 }
 
-// setup.rs `raster::snap`: to 1/256 pixel, halves away from zero; the
-// result in 1/256-pixel units (an integer, exact in f32 within the band).
+// setup.rs `raster::snap`: to 1/256 pixel, halves to even, the centre
+// offset taken off first; the result in 1/256-pixel units (an integer,
+// exact in f32 within `NDC_BOUND`).
 fn snap_fixed(v: f32) -> f32 {
-    let f = v * 256.0;
-    return sign(f) * floor(abs(f) + 0.5);
+    return round((v - 0.5) * 256.0) + 128.0;
 }
 
-// The viewport transform of setup.rs: (x, y) snapped, in 1/256 pixel, y
-// down, and 1/w.
-fn to_screen(p: vec4<f32>) -> vec3<f32> {
+// setup.rs `window_xy`, snapped: (x, y) in 1/256 pixel, y down, and 1/w.
+fn to_screen(p: vec4<f32>, original: u32) -> vec3<f32> {
     let iw = 1.0 / p.w;
-    let nx = clamp(p.x * iw, -GUARD, GUARD);
-    let ny = clamp(p.y * iw, -GUARD, GUARD);
-    let w = f32(globals.width);
-    let h = f32(globals.height);
-    return vec3<f32>(snap_fixed((nx + 1.0) * 0.5 * w), snap_fixed((1.0 - ny) * 0.5 * h), iw);
+    let nx = clamp(p.x * iw, -NDC_BOUND, NDC_BOUND);
+    let ny = clamp(p.y * iw, -NDC_BOUND, NDC_BOUND);
+    let sx = f32(globals.width) * 0.5;
+    let sy = f32(globals.height) * -0.5;
+    let tx = sx;
+    let ty = -sy;
+    var x: f32;
+    var y: f32;
+    if original != 0u {
+        x = fma(nx, sx, tx);
+        y = fma(ny, sy, ty);
+    } else {
+        x = nx * sx + tx;
+        y = ny * sy + ty;
+    }
+    return vec3<f32>(snap_fixed(x), snap_fixed(y), iw);
 }
 
 // raster.rs `edge`: E_ab(p).
@@ -147,14 +175,16 @@ fn whole_triangle(c: ClipTri) -> ClipPoly {
     poly.lambda[0] = vec3<f32>(1.0, 0.0, 0.0);
     poly.lambda[1] = vec3<f32>(0.0, 1.0, 0.0);
     poly.lambda[2] = vec3<f32>(0.0, 0.0, 1.0);
+    poly.original = array<u32, 9>(1u, 1u, 1u, 0u, 0u, 0u, 0u, 0u, 0u);
     return poly;
 }
 
 // shade.rs `weights` of triangle `c` at the centre of pixel (x, y).
 fn pixel_weights(c: ClipTri, x: u32, y: u32) -> PixelWeights {
     var poly = whole_triangle(c);
-    if !(inside_all_planes(c.c0) && inside_all_planes(c.c1) && inside_all_planes(c.c2)) {
-        for (var k = 0u; k < 6u; k++) {
+    let mask = outside_mask(c);
+    for (var k = 0u; k < 6u; k++) {
+        if (mask & (1u << k)) != 0u && poly.n >= 3u {
             clip_polygon(&poly, k);
         }
     }
@@ -167,10 +197,10 @@ fn pixel_weights(c: ClipTri, x: u32, y: u32) -> PixelWeights {
     var best_s = vec3<f32>(1.0 / 3.0);
     var best_k = 1u;
     var best_min = -1e30;
-    let v0 = to_screen(poly.p[0]);
+    let v0 = to_screen(poly.p[0], poly.original[0]);
     for (var k = 1u; k + 1u < poly.n; k++) {
-        let v1 = to_screen(poly.p[k]);
-        let v2 = to_screen(poly.p[k + 1u]);
+        let v1 = to_screen(poly.p[k], poly.original[k]);
+        let v2 = to_screen(poly.p[k + 1u], poly.original[k + 1u]);
         let area = edge_fn(v0.xy, v1.xy, v2.xy);
         if area == 0.0 {
             continue;
@@ -222,8 +252,9 @@ fn refragment(key: vec2<u32>, x: u32, y: u32) -> VsOut {
 // The fragment-stage input a raster pass (opaque, peel, painters) shades:
 // `in` itself, except for a lit Gouraud triangle that clipping cuts: the
 // hardware interpolates its screen-affine reflectance over its own clipped
-// polygon (its guard band is not the CPU's), which the CPU does not, so its
-// fragments are rebuilt as the A-buffer resolve rebuilds them. Perspective-
+// polygon (a GPU with a guard band clips elsewhere than the CPU, and a
+// near-clipped polygon's fan is its own), so its fragments are rebuilt as
+// the A-buffer resolve rebuilds them. Perspective-
 // correct attributes need no such care: clipping leaves them exact.
 fn raster_fragment(in: VsOut) -> VsOut {
     let tri = triangles[in.prim];
@@ -232,7 +263,7 @@ fn raster_fragment(in: VsOut) -> VsOut {
         return in;
     }
     let c = clip_tri(tri);
-    if inside_all_planes(c.c0) && inside_all_planes(c.c1) && inside_all_planes(c.c2) {
+    if outside_mask(c) == 0u {
         return in;
     }
     let p = pixel_of(in);
