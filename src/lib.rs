@@ -51,9 +51,8 @@ pub use shading::opacity::OpacityModel;
 /// `Backend::Auto` renders on the GPU when an adapter exists and on the CPU
 /// otherwise ([`resolve_backend`] says which it will be).
 ///
-/// Each call builds its renderer (a thread pool, or a device and compiled
-/// pipelines); keep a [`cpu::CpuRenderer`] or `gpu::GpuRenderer` to reuse
-/// one across frames.
+/// Calls share one thread pool per thread count and one GPU renderer
+/// (device and compiled shader variants) per process.
 pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     match resolve_backend(opts.backend) {
         Backend::Gpu => render_gpu(scene, opts),

@@ -1,5 +1,6 @@
 //! The CPU back end: our own rasterizer, parallel over screen tiles with a
-//! rayon pool the renderer owns, and the CPU driver of each strategy.
+//! rayon pool (one per thread count and process), and the CPU driver of
+//! each strategy.
 //!
 //! Per frame: vertex stage and triangle setup ([`setup`]), binning
 //! ([`tiles`]), then per tile the opaque pass ([`opaque`]) followed by the
@@ -25,6 +26,7 @@ use crate::scene::Scene;
 use rayon::prelude::*;
 use setup::Prepared;
 use shade::ShadeParams;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// What a strategy returns for one tile.
@@ -41,22 +43,39 @@ pub struct TileOut {
     pub left_out: u64,
 }
 
-/// The CPU renderer. Owns its thread pool.
+/// The CPU renderer: the thread pool it renders on.
 pub struct CpuRenderer {
-    pool: rayon::ThreadPool,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+/// The process's pool of `threads` workers (`None`: one per core), built
+/// on first use and kept, so a renderer per frame (`crate::render`) spawns
+/// no threads after the first.
+fn shared_pool(threads: Option<usize>) -> Result<Arc<rayon::ThreadPool>> {
+    static POOLS: Mutex<Vec<(Option<usize>, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
+    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, p)) = pools.iter().find(|(n, _)| *n == threads) {
+        return Ok(p.clone());
+    }
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    let pool = Arc::new(
+        b.build()
+            .map_err(|e| Error::option("threads", e.to_string()))?,
+    );
+    pools.push((threads, pool.clone()));
+    Ok(pool)
 }
 
 impl CpuRenderer {
-    /// A renderer with `threads` workers (`None`: one per core).
+    /// A renderer with `threads` workers (`None`: one per core). Renderers
+    /// with the same count share one pool per process.
     pub fn new(threads: Option<usize>) -> Result<CpuRenderer> {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = threads {
-            b = b.num_threads(n);
-        }
-        let pool = b
-            .build()
-            .map_err(|e| Error::option("threads", e.to_string()))?;
-        Ok(CpuRenderer { pool })
+        Ok(CpuRenderer {
+            pool: shared_pool(threads)?,
+        })
     }
 
     /// Renders `scene` with `opts` (the back end field is not consulted).
