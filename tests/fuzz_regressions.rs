@@ -4,7 +4,7 @@
 
 use glam::{Vec3, Vec4};
 use oit::scene::{AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode};
-use oit::{render, OpacityModel, RenderOptions, Strategy};
+use oit::{render, Backend, Error, OpacityModel, RenderOptions, Strategy};
 
 /// What `scene_render` asserts: every strategy and opacity model renders
 /// without a panic and without an invalid value (an `Err` is acceptable),
@@ -146,7 +146,8 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
 /// A triangle whose clip-space coordinates overflow f32 (vertices at
 /// 3e38, finite and so valid) cannot be placed: the render is refused with
 /// an error naming the triangle and the overflow, never drawn from NaN
-/// window coordinates nor dropped silently.
+/// window coordinates nor dropped silently; the GPU back end refuses it
+/// with the same error (lavapipe's clipper would discard it silently).
 #[test]
 fn overflowing_clip_coordinates_are_refused() {
     let scene = Scene {
@@ -182,22 +183,30 @@ fn overflowing_clip_coordinates_are_refused() {
     };
     scene.validate().expect("finite coordinates are valid");
     check_every_strategy(&scene);
-    let e = render(
-        &scene,
-        &RenderOptions {
-            width: 8,
-            height: 8,
-            ..RenderOptions::default()
-        },
-    )
-    .unwrap_err()
-    .to_string();
+    let opts = RenderOptions {
+        width: 8,
+        height: 8,
+        ..RenderOptions::default()
+    };
+    let e = render(&scene, &opts).unwrap_err().to_string();
     assert!(
         e.contains("mesh 0 (\"huge\") triangle 0 (primitive 0)")
             && e.contains("cannot be placed on screen in f32")
             && e.contains("overflow f32"),
         "{e}"
     );
+    let gpu = RenderOptions {
+        backend: Backend::Gpu,
+        ..opts
+    };
+    match render(&scene, &gpu) {
+        Err(Error::GpuUnavailable(why))
+            if std::env::var("OIT_REQUIRE_GPU").map_or(true, |v| v != "1") =>
+        {
+            eprintln!("skipping the GPU half: {why}")
+        }
+        r => assert_eq!(r.unwrap_err().to_string(), e, "the GPU refuses it alike"),
+    }
 }
 
 /// `scene_render`, crash-c1c68366: Gouraud shading of a vertex normal

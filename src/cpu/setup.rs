@@ -199,6 +199,119 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -
     Ok(())
 }
 
+/// Clips the triangle with clip-space vertices `clip` to the view volume:
+/// the polygon, empty when nothing of it is in view. `Err(w)` when f32
+/// cannot place it: a clipped vertex's `w` rounds to zero, a subnormal or
+/// below (`w`), or a clip coordinate overflowed (NaN).
+fn clip_triangle(clip: [Vec4; 3]) -> Result<Vec<ClipVert>, f32> {
+    let mut poly: Vec<ClipVert> = [Vec3::X, Vec3::Y, Vec3::Z]
+        .iter()
+        .zip(clip)
+        .map(|(&lambda, p)| ClipVert {
+            p,
+            lambda,
+            original: true,
+        })
+        .collect();
+    let mut scratch = Vec::with_capacity(9);
+    let mut mask = outside_mask(&clip);
+    while mask != 0 && poly.len() >= 3 {
+        let k = mask.trailing_zeros();
+        mask &= mask - 1;
+        if clip_polygon(&mut poly, &mut scratch, k).is_err() {
+            return Err(f32::NAN);
+        }
+    }
+    if poly.len() < 3 {
+        poly.clear();
+        return Ok(poly);
+    }
+    // Clipping bounds `|x|, |y| <= w` and `w >= znear` exactly, but not in
+    // f32: a vertex interpolated onto the near plane can round to a
+    // subnormal, zero or negative `w` (a `znear` near 1e-38, or cancellation
+    // in a triangle that crosses the camera plane with coordinates some 1e7
+    // times `znear`), whose `1 / w` is infinite or meaningless and whose NDC
+    // is far out, which overflowed the rasterizer's i64 edge functions (found
+    // by fuzzing). f32 cannot place such a vertex: the triangle is reported
+    // (`unplaceable`) and the render refused, never drawn without it.
+    // Otherwise NDC is clamped to `NDC_BOUND`, which moves no vertex
+    // clipping left.
+    if let Some(v) = poly
+        .iter()
+        .find(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
+    {
+        return Err(v.p.w);
+    }
+    Ok(poly)
+}
+
+/// The error for a scene whose triangle `tri` of mesh `mesh` (primitive
+/// `prim`) cannot be placed, its clipped `w` being `w` (NaN: overflow), with
+/// `count` such triangles in all.
+fn unplaceable_error(
+    scene: &Scene,
+    mesh: usize,
+    tri: u32,
+    prim: u32,
+    w: f32,
+    count: usize,
+) -> crate::Error {
+    let cam = scene.camera_or_framing();
+    let why = if w.is_nan() {
+        "its clip-space coordinates overflow f32 (a vertex too far from the camera \
+         for the projection); move the geometry closer or scale the scene down"
+            .to_string()
+    } else {
+        format!(
+            "clipped to the near plane (znear = {:e}) a vertex's w rounds to {w:e}; move \
+             the near plane out or the geometry away from the camera plane",
+            cam.znear
+        )
+    };
+    crate::Error::InvalidScene {
+        location: format!(
+            "mesh {mesh} (\"{}\") triangle {tri} (primitive {prim})",
+            scene.meshes[mesh].name
+        ),
+        message: format!("cannot be placed on screen in f32: {why} ({count} triangle(s) in all)"),
+    }
+}
+
+/// The placeability check of [`Prepared::check_placeable`] for a back end
+/// that clips elsewhere (the GPU's hardware would draw what it can of such
+/// a triangle, or drop it): transforms and clips every triangle as the CPU
+/// does, nothing more. `width` and `height` give the aspect ratio.
+pub fn check_scene_placeable(scene: &Scene, width: u32, height: u32) -> crate::Result<()> {
+    let cam = scene.camera_or_framing();
+    let vp = cam.projection(width as f32 / height as f32) * cam.view();
+    let mut first: Option<(usize, u32, u32, f32)> = None;
+    let mut count = 0;
+    let mut prim = 0u32;
+    for (mi, m) in scene.meshes.iter().enumerate() {
+        let bad: Vec<(u32, f32)> = m
+            .indices
+            .par_iter()
+            .enumerate()
+            .filter_map(|(ti, idx)| {
+                let clip = idx.map(|i| vp * m.positions[i as usize].extend(1.0));
+                if outside_mask(&clip) == 0 {
+                    return None;
+                }
+                clip_triangle(clip).err().map(|w| (ti as u32, w))
+            })
+            .collect();
+        if let (None, Some(&(ti, w))) = (first, bad.first()) {
+            first = Some((mi, ti, prim + ti, w));
+        }
+        count += bad.len();
+        prim += m.indices.len() as u32;
+    }
+    match first {
+        Some((mesh, tri, prim, w)) => Err(unplaceable_error(scene, mesh, tri, prim, w, count)),
+        None => Ok(()),
+    }
+}
+
 /// Window coordinates (pixels, y down) of clip-space `p`: Vulkan's
 /// viewport transform `x_d * s + t` with wgpu's flipped viewport
 /// (`s_y = -h / 2`), fused for an original vertex, see the module docs.
@@ -354,29 +467,14 @@ impl<'a> Prepared<'a> {
             return Ok(());
         };
         let mesh = self.first_prim.partition_point(|&f| f <= prim) - 1;
-        let cam = self.scene.camera_or_framing();
-        let why = if w.is_nan() {
-            "its clip-space coordinates overflow f32 (a vertex too far from the camera \
-             for the projection); move the geometry closer or scale the scene down"
-                .to_string()
-        } else {
-            format!(
-                "clipped to the near plane (znear = {:e}) a vertex's w rounds to {w:e}; move \
-                 the near plane out or the geometry away from the camera plane",
-                cam.znear
-            )
-        };
-        Err(crate::Error::InvalidScene {
-            location: format!(
-                "mesh {mesh} (\"{}\") triangle {} (primitive {prim})",
-                self.scene.meshes[mesh].name,
-                prim - self.first_prim[mesh]
-            ),
-            message: format!(
-                "cannot be placed on screen in f32: {why} ({} triangle(s) in all)",
-                self.unplaceable.len()
-            ),
-        })
+        Err(unplaceable_error(
+            self.scene,
+            mesh,
+            prim - self.first_prim[mesh],
+            prim,
+            w,
+            self.unplaceable.len(),
+        ))
     }
 
     /// The triangle of a screen triangle.
@@ -413,42 +511,9 @@ impl SetupCtx<'_> {
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
         let clip = pos.map(|p| self.vp * p.extend(1.0));
-        let mut poly: Vec<ClipVert> = [Vec3::X, Vec3::Y, Vec3::Z]
-            .iter()
-            .zip(clip)
-            .map(|(&lambda, p)| ClipVert {
-                p,
-                lambda,
-                original: true,
-            })
-            .collect();
-        let mut scratch = Vec::with_capacity(9);
-        let mut mask = outside_mask(&clip);
-        while mask != 0 && poly.len() >= 3 {
-            let k = mask.trailing_zeros();
-            mask &= mask - 1;
-            if clip_polygon(&mut poly, &mut scratch, k).is_err() {
-                return Err(f32::NAN);
-            }
-        }
-        if poly.len() < 3 {
+        let poly = clip_triangle(clip)?;
+        if poly.is_empty() {
             return Ok((None, Vec::new()));
-        }
-        // Clipping bounds `|x|, |y| <= G w` and `w >= znear` exactly, but not
-        // in f32: a vertex interpolated onto the near plane can round to a
-        // subnormal, zero or negative `w` (a `znear` near 1e-38, or
-        // cancellation in a triangle that crosses the camera plane with
-        // coordinates some 1e7 times `znear`), whose `1 / w` is infinite or
-        // meaningless and whose NDC is far outside the band, which overflowed
-        // the rasterizer's i64 edge functions (found by fuzzing). f32 cannot
-        // place such a vertex: the triangle is reported (`unplaceable`) and
-        // the render refused, never drawn without it. Otherwise NDC is
-        // clamped to `NDC_BOUND`, which moves no vertex clipping left.
-        if let Some(v) = poly
-            .iter()
-            .find(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
-        {
-            return Err(v.p.w);
         }
         let screen: Vec<(i64, i64, f32, f32)> = poly
             .iter()

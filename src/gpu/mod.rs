@@ -213,6 +213,9 @@ impl GpuRenderer {
                 ),
             });
         }
+        // A triangle f32 cannot place is refused as on the CPU, not left
+        // to the hardware to draw what it can of it or drop.
+        crate::cpu::setup::check_scene_placeable(scene, opts.width, opts.height)?;
         // The scene's shader variant, compiled on first use: a one-time
         // cost, outside the frame's wall time.
         self.pipelines_for(&ShaderFeatures::of_scene(scene))?;
