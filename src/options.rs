@@ -86,6 +86,21 @@ impl Strategy {
         },
     ];
 
+    /// One strategy of each kind, peeling both to the end and capped
+    /// (`peel:2`): what a check that every strategy works runs (the fuzz
+    /// target, its regressions, the GPU agreement tests).
+    pub const EVERY_KIND: [Strategy; 7] = [
+        Strategy::ABuffer,
+        Strategy::PainterObject,
+        Strategy::PainterTriangle,
+        Strategy::Peel { max_layers: None },
+        Strategy::Peel {
+            max_layers: Some(2),
+        },
+        Strategy::ZBuffer,
+        Strategy::Auto,
+    ];
+
     /// Name as the CLI writes it (`peel:4`).
     pub fn label(&self) -> String {
         match self {

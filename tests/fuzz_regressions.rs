@@ -11,17 +11,7 @@ use oit::{render, Backend, Error, OpacityModel, RenderOptions, Strategy};
 /// and peeling until done equals the A-buffer bit for bit.
 fn check_every_strategy(scene: &Scene) {
     scene.validate().expect("the fuzzed scene is valid");
-    let strategies = [
-        Strategy::ABuffer,
-        Strategy::PainterObject,
-        Strategy::PainterTriangle,
-        Strategy::Peel { max_layers: None },
-        Strategy::Peel {
-            max_layers: Some(2),
-        },
-        Strategy::ZBuffer,
-        Strategy::Auto,
-    ];
+    let strategies = Strategy::EVERY_KIND;
     for opacity in OpacityModel::ALL {
         let mut frames = Vec::new();
         for strategy in strategies {

@@ -58,15 +58,13 @@ fn gpu() -> Option<&'static GpuRenderer> {
     r.as_ref()
 }
 
-const STRATEGIES: [Strategy; 5] = [
-    Strategy::ABuffer,
-    Strategy::PainterObject,
-    Strategy::PainterTriangle,
-    Strategy::Peel { max_layers: None },
-    Strategy::Peel {
-        max_layers: Some(2),
-    },
-];
+/// The strategies that composite translucency (`zbuffer` refuses it,
+/// `auto` runs one of these).
+const STRATEGIES: [Strategy; 5] = {
+    let k = Strategy::EVERY_KIND;
+    assert!(matches!(k[5], Strategy::ZBuffer) && matches!(k[6], Strategy::Auto));
+    [k[0], k[1], k[2], k[3], k[4]]
+};
 
 /// `base` with some fields changed (`RenderOptions` is non-exhaustive).
 fn tweak(base: RenderOptions, f: impl FnOnce(&mut RenderOptions)) -> RenderOptions {

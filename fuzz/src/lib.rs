@@ -288,17 +288,7 @@ impl SceneDesc {
 }
 
 /// The strategies `scene_render` runs.
-pub const STRATEGIES: [Strategy; 7] = [
-    Strategy::ABuffer,
-    Strategy::PainterObject,
-    Strategy::PainterTriangle,
-    Strategy::Peel { max_layers: None },
-    Strategy::Peel {
-        max_layers: Some(2),
-    },
-    Strategy::ZBuffer,
-    Strategy::Auto,
-];
+pub const STRATEGIES: [Strategy; 7] = Strategy::EVERY_KIND;
 
 thread_local! {
     /// One single-threaded renderer for the whole run: building a rayon
