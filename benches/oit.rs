@@ -2,13 +2,14 @@
 //! resolve and each strategy's whole frame on a small preset.
 //! `cargo bench --bench oit`; timings, not assertions.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
 use oit::composite::abuffer::resolve;
 use oit::cpu::raster::{snap, ScreenTri};
 use oit::cpu::setup::Prepared;
 use oit::cpu::shade::{shade, ShadeParams};
 use oit::scene::presets;
 use oit::{Fragment, OpacityModel, RenderOptions, Strategy};
+use std::hint::black_box;
 
 fn rasterizer(c: &mut Criterion) {
     // 1000 triangles of about 200 pixels each in a 256x256 viewport.

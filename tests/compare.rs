@@ -308,17 +308,23 @@ fn comparison_of_two_quads_writes_everything() {
     for r in &report.runs {
         assert!(dir.join(&r.image).is_file(), "{}", r.image);
         assert!(dir.join(&r.error_image).is_file(), "{}", r.error_image);
-        assert!(r.fragments > 0, "{}", r.label);
+        assert!(r.measures.fragments > 0, "{}", r.measures.label);
     }
     assert!(dir.join("peel_4-exact.png").is_file());
     assert!(dir.join("peel_4-exact-error.png").is_file());
-    let by = |label: &str| report.runs.iter().find(|r| r.label == label).unwrap();
-    assert_eq!(by("abuffer-exact").rmse, 0.0);
-    assert_eq!(by("abuffer-exact").psnr_db, None);
+    let by = |label: &str| {
+        report
+            .runs
+            .iter()
+            .find(|r| r.measures.label == label)
+            .unwrap()
+    };
+    assert_eq!(by("abuffer-exact").measures.rmse, 0.0);
+    assert_eq!(by("abuffer-exact").measures.psnr_db, None);
     // Two layers: a single peel misses the back quad, so it must be wrong
     // where the quads overlap; peeling all of them is exact.
-    assert!(by("peel:1-exact").bad_pixels > 0);
-    assert_eq!(by("peel-exact").bad_pixels, 0);
+    assert!(by("peel:1-exact").measures.bad_pixels > 0);
+    assert_eq!(by("peel-exact").measures.bad_pixels, 0);
 
     let json = std::fs::read_to_string(dir.join("report.json")).unwrap();
     let back: Report = serde_json::from_str(&json).unwrap();

@@ -111,16 +111,26 @@ fn assert_same(back: &Sweep, sweep: &Sweep) {
     assert_eq!(back.runs.len(), sweep.runs.len());
     for (b, r) in back.runs.iter().zip(&sweep.runs) {
         assert_eq!(
-            (&b.label, &b.backend, b.pareto, b.fragments),
-            (&r.label, &r.backend, r.pareto, r.fragments)
+            (
+                &b.measures.label,
+                &b.measures.backend,
+                b.pareto,
+                b.measures.fragments
+            ),
+            (
+                &r.measures.label,
+                &r.measures.backend,
+                r.pareto,
+                r.measures.fragments
+            )
         );
         for (x, y) in [
-            (b.time_ms, r.time_ms),
+            (b.measures.time_ms, r.measures.time_ms),
             (b.time_ms_min, r.time_ms_min),
-            (b.rmse, r.rmse),
-            (b.max_abs, r.max_abs),
+            (b.measures.rmse, r.measures.rmse),
+            (b.measures.max_abs, r.measures.max_abs),
         ] {
-            assert!(close(x, y), "{}: {x} against {y}", r.label);
+            assert!(close(x, y), "{}: {x} against {y}", r.measures.label);
         }
     }
 }
@@ -150,13 +160,17 @@ fn tiny_sweep_writes_every_file_and_skips_what_cannot_run() {
     let cpu: Vec<&str> = sweep
         .runs
         .iter()
-        .filter(|r| r.backend == "cpu")
-        .map(|r| r.label.as_str())
+        .filter(|r| r.measures.backend == "cpu")
+        .map(|r| r.measures.label.as_str())
         .collect();
     assert_eq!(cpu, expect);
 
     // The GPU: run, or every run skipped with its reason.
-    let gpu = sweep.runs.iter().filter(|r| r.backend == "gpu").count();
+    let gpu = sweep
+        .runs
+        .iter()
+        .filter(|r| r.measures.backend == "gpu")
+        .count();
     let skipped: usize = sweep.skipped.iter().map(|s| s.labels.len()).sum();
     if gpu_runs() {
         println!("the GPU back end ran");
@@ -180,7 +194,7 @@ fn tiny_sweep_writes_every_file_and_skips_what_cannot_run() {
 
     for r in &sweep.runs {
         assert!(
-            r.time_ms_min <= r.time_ms && r.time_ms <= r.time_ms_max,
+            r.time_ms_min <= r.measures.time_ms && r.measures.time_ms <= r.time_ms_max,
             "{r:?}"
         );
         assert_eq!(r.repeat, 1);
@@ -191,8 +205,9 @@ fn tiny_sweep_writes_every_file_and_skips_what_cannot_run() {
         sweep
             .runs
             .iter()
-            .find(|r| r.backend == "cpu" && r.label == label)
+            .find(|r| r.measures.backend == "cpu" && r.measures.label == label)
             .unwrap()
+            .measures
             .rmse
     };
     // The A-buffer and peeling composite front to back in the same order
@@ -219,7 +234,11 @@ fn tiny_sweep_writes_every_file_and_skips_what_cannot_run() {
     assert!(rmse("abuffer-linear") > 0.0);
 
     // The flags are the front of (median time, rmse), and it is not empty.
-    let points: Vec<(f64, f64)> = sweep.runs.iter().map(|r| (r.time_ms, r.rmse)).collect();
+    let points: Vec<(f64, f64)> = sweep
+        .runs
+        .iter()
+        .map(|r| (r.measures.time_ms, r.measures.rmse))
+        .collect();
     let flags: Vec<bool> = sweep.runs.iter().map(|r| r.pareto).collect();
     assert_eq!(flags, pareto_front(&points));
     assert!(flags.iter().any(|&f| f));
@@ -269,7 +288,7 @@ fn tiny_sweep_writes_every_file_and_skips_what_cannot_run() {
     for (line, r) in lines[1..].iter().zip(&sweep.runs) {
         let cells: Vec<&str> = line.split(',').collect();
         assert_eq!(cells.len(), sweep::CSV_COLUMNS.len(), "{line}");
-        assert_eq!(cells[0], r.label);
+        assert_eq!(cells[0], r.measures.label);
         assert_eq!(cells[cells.len() - 1], r.pareto.to_string());
     }
 

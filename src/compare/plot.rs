@@ -129,7 +129,7 @@ fn renders(n: usize) -> String {
 
 /// The RMSE at which a run is drawn.
 fn plotted_rmse(r: &SweepRun) -> f64 {
-    r.rmse.max(RMSE_FLOOR)
+    r.measures.rmse.max(RMSE_FLOOR)
 }
 
 /// A marker of the back end's shape: circle for the CPU, triangle for the
@@ -282,7 +282,7 @@ fn draw_sweep<DB: DrawingBackend>(
         ))?;
     }
 
-    let xr = log_range(sweep.runs.iter().map(|r| r.time_ms), 1.5);
+    let xr = log_range(sweep.runs.iter().map(|r| r.measures.time_ms), 1.5);
     let yr = log_range(sweep.runs.iter().map(plotted_rmse).chain([RMSE_FLOOR]), 3.0);
     let mut chart = log_log_chart(
         &sub,
@@ -294,13 +294,13 @@ fn draw_sweep<DB: DrawingBackend>(
 
     // Pareto front as a staircase, fastest first.
     let mut front: Vec<&SweepRun> = sweep.runs.iter().filter(|r| r.pareto).collect();
-    front.sort_by(|a, b| a.time_ms.total_cmp(&b.time_ms));
+    front.sort_by(|a, b| a.measures.time_ms.total_cmp(&b.measures.time_ms));
     let mut stairs = Vec::new();
     for (i, r) in front.iter().enumerate() {
         if i > 0 {
-            stairs.push((r.time_ms, plotted_rmse(front[i - 1])));
+            stairs.push((r.measures.time_ms, plotted_rmse(front[i - 1])));
         }
-        stairs.push((r.time_ms, plotted_rmse(r)));
+        stairs.push((r.measures.time_ms, plotted_rmse(r)));
     }
     let front_style = RGBColor(90, 90, 90).stroke_width(2);
     chart
@@ -311,7 +311,7 @@ fn draw_sweep<DB: DrawingBackend>(
     // Legend entries: one per back end and opacity model present.
     let mut keys: Vec<(String, bool)> = Vec::new();
     for r in &sweep.runs {
-        let k = (r.backend.clone(), r.opacity == "exact");
+        let k = (r.measures.backend.clone(), r.measures.opacity == "exact");
         if !keys.contains(&k) {
             keys.push(k);
         }
@@ -339,10 +339,16 @@ fn draw_sweep<DB: DrawingBackend>(
     let px: Vec<(i32, i32)> = sweep
         .runs
         .iter()
-        .map(|r| chart.backend_coord(&(r.time_ms, plotted_rmse(r))))
+        .map(|r| chart.backend_coord(&(r.measures.time_ms, plotted_rmse(r))))
         .collect();
     for (r, &p) in sweep.runs.iter().zip(&px) {
-        marker(root, p, &r.backend, r.opacity == "exact", R)?;
+        marker(
+            root,
+            p,
+            &r.measures.backend,
+            r.measures.opacity == "exact",
+            R,
+        )?;
     }
     let plot_box = {
         let (xs, ys) = chart.plotting_area().get_pixel_range();
@@ -361,8 +367,8 @@ fn draw_sweep<DB: DrawingBackend>(
     for i in order {
         let r = &sweep.runs[i];
         let text = match &r.auto_chosen {
-            Some(c) => format!("{} ({c})", r.strategy),
-            None => r.strategy.clone(),
+            Some(c) => format!("{} ({c})", r.measures.strategy),
+            None => r.measures.strategy.clone(),
         };
         let (w, h) = root.estimate_text_size(&text, &font)?;
         let (w, h) = (w as i32, h as i32);

@@ -45,7 +45,9 @@
 
 use super::metrics::ErrorStats;
 use super::RunSpec;
-use crate::frame::Frame;
+use crate::frame::{Frame, RenderStats};
+use crate::options::{Backend, Strategy};
+use crate::shading::opacity::OpacityModel;
 use serde::{Deserialize, Serialize};
 
 /// The whole report (see the module docs for the JSON form).
@@ -74,9 +76,13 @@ pub struct ReferenceInfo {
     pub opacity: String,
 }
 
-/// One compared render.
+/// What `report.json` and `sweep.json` both record of a run: what ran, how
+/// long it took and how wrong it was (the first seventeen keys of a run in
+/// the module docs' tables). Flattened into [`RunReport`] and
+/// [`SweepRun`](super::sweep::SweepRun), so the two files name and mean
+/// these alike.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunReport {
+pub struct RunMeasures {
     /// `<strategy>-<opacity>`.
     pub label: String,
     /// Back end name.
@@ -85,7 +91,7 @@ pub struct RunReport {
     pub strategy: String,
     /// Opacity model name.
     pub opacity: String,
-    /// Wall-clock render time, milliseconds.
+    /// Wall-clock render time, milliseconds (a sweep: the median).
     pub time_ms: f64,
     /// See [`ErrorStats::rmse`].
     pub rmse: f64,
@@ -95,7 +101,7 @@ pub struct RunReport {
     pub psnr_db: Option<f64>,
     /// See [`ErrorStats::bad_pixels`].
     pub bad_pixels: u64,
-    /// Translucent fragments composited.
+    /// Translucent fragments that reached the compositor.
     pub fragments: u64,
     /// See [`ErrorStats::flip`].
     pub flip: f64,
@@ -103,14 +109,59 @@ pub struct RunReport {
     pub mean_abs: f64,
     /// See [`ErrorStats::non_finite`].
     pub non_finite: u64,
-    /// Peak bytes of compositing storage.
+    /// Peak bytes of per-frame compositing storage.
     pub peak_bytes: u64,
     /// Layers composited.
     pub layers: u32,
-    /// Fragments left out by the strategy.
+    /// Fragments the strategy left out (`peel:K`).
     pub left_out: u64,
-    /// GPU time, milliseconds, where measured.
+    /// GPU time, milliseconds, where measured (a sweep: the median over
+    /// the renders that measured one).
     pub gpu_time_ms: Option<f64>,
+}
+
+impl RunMeasures {
+    /// The measures of a render of `strategy` with `opacity` on `backend`
+    /// taking `time_ms` (and `gpu_time_ms`), with errors `errors` and the
+    /// frame's `stats`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        backend: Backend,
+        strategy: Strategy,
+        opacity: OpacityModel,
+        time_ms: f64,
+        gpu_time_ms: Option<f64>,
+        errors: &ErrorStats,
+        stats: &RenderStats,
+    ) -> RunMeasures {
+        RunMeasures {
+            label: format!("{}-{}", strategy.label(), opacity.name()),
+            backend: backend.name().into(),
+            strategy: strategy.label(),
+            opacity: opacity.name().into(),
+            time_ms,
+            rmse: errors.rmse,
+            max_abs: errors.max_abs,
+            psnr_db: errors.psnr_db,
+            bad_pixels: errors.bad_pixels,
+            fragments: stats.fragments,
+            flip: errors.flip,
+            mean_abs: errors.mean_abs,
+            non_finite: errors.non_finite,
+            peak_bytes: stats.peak_bytes,
+            layers: stats.layers,
+            left_out: stats.left_out,
+            gpu_time_ms,
+        }
+    }
+}
+
+/// One compared render.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// What ran, its time and errors.
+    #[serde(flatten)]
+    pub measures: RunMeasures,
     /// File name of the render.
     pub image: String,
     /// File name of the error map.
@@ -133,24 +184,18 @@ impl RunReport {
         image: String,
         error_image: String,
     ) -> RunReport {
+        let mut measures = RunMeasures::new(
+            spec.backend,
+            spec.strategy,
+            spec.opacity,
+            frame.timing.wall_ms,
+            frame.timing.gpu_ms,
+            stats,
+            &frame.stats,
+        );
+        measures.label = spec.label.clone();
         RunReport {
-            label: spec.label.clone(),
-            backend: spec.backend.name().into(),
-            strategy: spec.strategy.label(),
-            opacity: spec.opacity.name().into(),
-            time_ms: frame.timing.wall_ms,
-            rmse: stats.rmse,
-            max_abs: stats.max_abs,
-            psnr_db: stats.psnr_db,
-            bad_pixels: stats.bad_pixels,
-            fragments: frame.stats.fragments,
-            flip: stats.flip,
-            mean_abs: stats.mean_abs,
-            non_finite: stats.non_finite,
-            peak_bytes: frame.stats.peak_bytes,
-            layers: frame.stats.layers,
-            left_out: frame.stats.left_out,
-            gpu_time_ms: frame.timing.gpu_ms,
+            measures,
             image,
             error_image,
             chosen: frame.auto.as_ref().map(|c| c.chosen.label()),
@@ -178,15 +223,16 @@ pub fn format_table(report: &Report) -> String {
         .iter()
         .map(|r| {
             [
-                r.label.clone(),
-                format!("{:.2}", r.time_ms),
-                format!("{:.3e}", r.rmse),
-                format!("{:.3e}", r.max_abs),
-                r.psnr_db
+                r.measures.label.clone(),
+                format!("{:.2}", r.measures.time_ms),
+                format!("{:.3e}", r.measures.rmse),
+                format!("{:.3e}", r.measures.max_abs),
+                r.measures
+                    .psnr_db
                     .map_or_else(|| "inf".into(), |p| format!("{p:.2}")),
-                r.bad_pixels.to_string(),
-                r.fragments.to_string(),
-                format!("{:.4}", r.flip),
+                r.measures.bad_pixels.to_string(),
+                r.measures.fragments.to_string(),
+                format!("{:.4}", r.measures.flip),
             ]
         })
         .collect();

@@ -32,7 +32,7 @@
 //!    see [`pareto_front`].
 
 use super::metrics::compare;
-use super::report::ReferenceInfo;
+use super::report::{ReferenceInfo, RunMeasures};
 use crate::cpu::CpuRenderer;
 use crate::error::{Error, Result};
 use crate::frame::Frame;
@@ -55,45 +55,14 @@ pub struct Step<'a> {
     pub message: &'a str,
 }
 
-/// One timed run of a sweep. The fields up to `gpu_time_ms` have the names
-/// and meanings of a `report.json` run (see [`super::report`]), with
-/// `time_ms` the median; the rest are the sweep's additions.
+/// One timed run of a sweep: the measures a `report.json` run has (see
+/// [`super::report`]), with `time_ms` the median, then the sweep's
+/// additions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepRun {
-    /// `<strategy>-<opacity>`, e.g. `peel:4-exact`.
-    pub label: String,
-    /// Back end name.
-    pub backend: String,
-    /// Strategy label (`peel:4`).
-    pub strategy: String,
-    /// Opacity model name.
-    pub opacity: String,
-    /// Median wall-clock render time, milliseconds.
-    pub time_ms: f64,
-    /// See [`super::ErrorStats::rmse`].
-    pub rmse: f64,
-    /// See [`super::ErrorStats::max_abs`].
-    pub max_abs: f64,
-    /// See [`super::ErrorStats::psnr_db`].
-    pub psnr_db: Option<f64>,
-    /// See [`super::ErrorStats::bad_pixels`].
-    pub bad_pixels: u64,
-    /// Translucent fragments that reached the compositor.
-    pub fragments: u64,
-    /// See [`super::ErrorStats::flip`].
-    pub flip: f64,
-    /// See [`super::ErrorStats::mean_abs`].
-    pub mean_abs: f64,
-    /// See [`super::ErrorStats::non_finite`].
-    pub non_finite: u64,
-    /// Peak bytes of per-frame compositing storage.
-    pub peak_bytes: u64,
-    /// Layers composited.
-    pub layers: u32,
-    /// Fragments the strategy left out (`peel:K`).
-    pub left_out: u64,
-    /// Median GPU time, milliseconds, over the renders that measured one.
-    pub gpu_time_ms: Option<f64>,
+    /// What ran, its median time and its errors.
+    #[serde(flatten)]
+    pub measures: RunMeasures,
     /// Fastest timed render, milliseconds.
     pub time_ms_min: f64,
     /// Slowest timed render, milliseconds.
@@ -371,23 +340,15 @@ pub fn run_sweep(
         let stats = compare(&t.frame, &reference)?;
         let f = &t.frame;
         sweep.runs.push(SweepRun {
-            label,
-            backend: backend.name().into(),
-            strategy: strategy.label(),
-            opacity: opacity.name().into(),
-            time_ms: median(&t.wall_ms),
-            rmse: stats.rmse,
-            max_abs: stats.max_abs,
-            psnr_db: stats.psnr_db,
-            bad_pixels: stats.bad_pixels,
-            fragments: f.stats.fragments,
-            flip: stats.flip,
-            mean_abs: stats.mean_abs,
-            non_finite: stats.non_finite,
-            peak_bytes: f.stats.peak_bytes,
-            layers: f.stats.layers,
-            left_out: f.stats.left_out,
-            gpu_time_ms: (!t.gpu_ms.is_empty()).then(|| median(&t.gpu_ms)),
+            measures: RunMeasures::new(
+                backend,
+                strategy,
+                opacity,
+                median(&t.wall_ms),
+                (!t.gpu_ms.is_empty()).then(|| median(&t.gpu_ms)),
+                &stats,
+                &f.stats,
+            ),
             time_ms_min: t.wall_ms.iter().copied().fold(f64::INFINITY, f64::min),
             time_ms_max: t.wall_ms.iter().copied().fold(0.0, f64::max),
             repeat,
@@ -484,7 +445,11 @@ pub(crate) fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 impl Sweep {
     /// Sets every run's `pareto` flag from its median time and RMSE.
     pub fn mark_pareto(&mut self) {
-        let points: Vec<(f64, f64)> = self.runs.iter().map(|r| (r.time_ms, r.rmse)).collect();
+        let points: Vec<(f64, f64)> = self
+            .runs
+            .iter()
+            .map(|r| (r.measures.time_ms, r.measures.rmse))
+            .collect();
         for (r, on) in self.runs.iter_mut().zip(pareto_front(&points)) {
             r.pareto = on;
         }
@@ -499,25 +464,25 @@ impl Sweep {
         out.push('\n');
         for r in &self.runs {
             let cells = [
-                csv_cell(&r.label),
-                csv_cell(&r.backend),
-                csv_cell(&r.strategy),
-                csv_cell(&r.opacity),
-                r.time_ms.to_string(),
+                csv_cell(&r.measures.label),
+                csv_cell(&r.measures.backend),
+                csv_cell(&r.measures.strategy),
+                csv_cell(&r.measures.opacity),
+                r.measures.time_ms.to_string(),
                 r.time_ms_min.to_string(),
                 r.time_ms_max.to_string(),
-                opt(r.gpu_time_ms),
-                r.rmse.to_string(),
-                r.max_abs.to_string(),
-                opt(r.psnr_db),
-                r.bad_pixels.to_string(),
-                r.flip.to_string(),
-                r.mean_abs.to_string(),
-                r.non_finite.to_string(),
-                r.fragments.to_string(),
-                r.peak_bytes.to_string(),
-                r.layers.to_string(),
-                r.left_out.to_string(),
+                opt(r.measures.gpu_time_ms),
+                r.measures.rmse.to_string(),
+                r.measures.max_abs.to_string(),
+                opt(r.measures.psnr_db),
+                r.measures.bad_pixels.to_string(),
+                r.measures.flip.to_string(),
+                r.measures.mean_abs.to_string(),
+                r.measures.non_finite.to_string(),
+                r.measures.fragments.to_string(),
+                r.measures.peak_bytes.to_string(),
+                r.measures.layers.to_string(),
+                r.measures.left_out.to_string(),
                 csv_cell(r.auto_chosen.as_deref().unwrap_or("")),
                 r.pareto.to_string(),
             ];
@@ -562,19 +527,19 @@ pub fn format_sweep_table(sweep: &Sweep) -> String {
         .iter()
         .map(|r| {
             let label = match &r.auto_chosen {
-                Some(c) => format!("{} ({c})", r.label),
-                None => r.label.clone(),
+                Some(c) => format!("{} ({c})", r.measures.label),
+                None => r.measures.label.clone(),
             };
             vec![
                 label,
-                r.backend.clone(),
-                format!("{:.2}", r.time_ms),
+                r.measures.backend.clone(),
+                format!("{:.2}", r.measures.time_ms),
                 format!("{:.2}", r.time_ms_min),
                 format!("{:.2}", r.time_ms_max),
-                format!("{:.3e}", r.rmse),
-                format!("{:.3e}", r.max_abs),
-                r.fragments.to_string(),
-                format!("{:.0}", r.peak_bytes as f64 / 1024.0),
+                format!("{:.3e}", r.measures.rmse),
+                format!("{:.3e}", r.measures.max_abs),
+                r.measures.fragments.to_string(),
+                format!("{:.0}", r.measures.peak_bytes as f64 / 1024.0),
                 if r.pareto { "*".into() } else { String::new() },
             ]
         })
