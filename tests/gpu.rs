@@ -493,7 +493,8 @@ fn strategies_agree_linear_grazing_and_overrides() {
 
 /// Three translucent triangles with per-vertex colours and normals, each
 /// clipped by the CPU's setup: one crossing the near plane (a vertex behind
-/// the eye), one crossing the far plane, one reaching past the guard band.
+/// the eye), one crossing the far plane, one reaching far past the frame's
+/// edges (40 units wide at depth 2.5: past any guard band).
 fn clipped_scene() -> Scene {
     let colors = vec![
         Vec4::new(1.0, 0.1, 0.1, 1.0),
@@ -539,7 +540,7 @@ fn clipped_scene() -> Scene {
                 1,
             ),
             tri(
-                "guard band",
+                "past the edges",
                 [
                     Vec3::new(-40.0, -1.2, -2.5),
                     Vec3::new(40.0, -1.5, -2.6),
@@ -548,7 +549,7 @@ fn clipped_scene() -> Scene {
                 2,
             ),
         ],
-        materials: vec![m("near"), m("far"), m("guard band")],
+        materials: vec![m("near"), m("far"), m("past the edges")],
         camera: Some(Camera {
             eye: Vec3::ZERO,
             target: -Vec3::Z,
@@ -561,14 +562,15 @@ fn clipped_scene() -> Scene {
     }
 }
 
-/// Triangles crossing the near plane, the far plane and the guard band.
+/// Triangles crossing the near plane, the far plane and the frame's edges.
 /// The A-buffer rebuilds barycentrics from the key (clipping as the CPU
 /// does, with its screen weights per piece); the raster passes do the same
 /// for clipped Gouraud triangles (`raster_fragment` in refragment.wgsl),
 /// since the hardware's screen-affine weights on its own clipped pieces
 /// differ. Every strategy is held to the usual tolerance. Measured on
-/// lavapipe (llvmpipe, LLVM 15) at 128x128: A-buffer RMSE 1.9e-8 (Gouraud)
-/// and 2.1e-7 (Phong), no pixel > 1/255; peel with the hardware's
+/// lavapipe (llvmpipe, LLVM 15) at 128x128, the CPU clipping at the view
+/// volume: RMSE at most 6.3e-9 (Gouraud) and 3.0e-6 (Phong; A-buffer
+/// 1.3e-7) over every strategy, no pixel > 1/255; peel with the hardware's
 /// interpolation was RMSE 1.3e-1, 14515 pixels > 1/255 (Gouraud).
 #[test]
 fn abuffer_reshades_clipped_triangles_as_the_cpu() {

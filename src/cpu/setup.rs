@@ -26,9 +26,9 @@
 //! (`tests/gpu.rs`): the CPU and GPU then cover the same pixels on the
 //! shared glTF files, the presets and 280 random triangles, 240 of them
 //! reaching past the frame's edges or across the camera plane (0 of
-//! 273,794 pixels differ). The planes are what matters: with the x/y planes at a 4x
-//! guard band instead, 11 pixels of those triangles differed, as did one
-//! of AlphaBlendModeTest and one on a quad's diagonal. Reverting the
+//! 273,794 pixels differ). The planes are what matters: with the x/y
+//! planes at a 4x guard band instead, 11 pixels of those triangles
+//! differed, as did one of AlphaBlendModeTest and one on a quad's diagonal. Reverting the
 //! rounding details one at a time (plane order, nearer-end interpolation,
 //! the fused transform, the snap) changed no pixel there: they are kept
 //! because they are lavapipe's, not because a test needed each.
