@@ -10,12 +10,11 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{depth_at, shade, ShadeParams};
+use super::shade::{shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve, abuffer::BYTES_PER_FRAGMENT, finish};
 use crate::error::{Error, Result};
-use crate::fragment::sort_key;
 
 /// Resolves one tile.
 pub fn abuffer_tile(
@@ -28,16 +27,7 @@ pub fn abuffer_tile(
 ) -> Result<TileOut> {
     let n = tile.len();
     let mut offsets = vec![0u32; n + 1];
-    for &s in list {
-        let sub = &prep.subs[s as usize];
-        sub.tri
-            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                let i = tile.local(x, y);
-                if sort_key(depth_at(sub, e), s) < opaque.keys[i] {
-                    offsets[i + 1] += 1;
-                }
-            });
-    }
+    opaque.for_each_in_front(prep, tile, list, |i, _, _, _, _| offsets[i + 1] += 1);
     for i in 0..n {
         offsets[i + 1] += offsets[i];
     }
@@ -57,18 +47,10 @@ pub fn abuffer_tile(
     }
     let mut keys = vec![0u64; total];
     let mut cursor = offsets.clone();
-    for &s in list {
-        let sub = &prep.subs[s as usize];
-        sub.tri
-            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                let i = tile.local(x, y);
-                let k = sort_key(depth_at(sub, e), s);
-                if k < opaque.keys[i] {
-                    keys[cursor[i] as usize] = k;
-                    cursor[i] += 1;
-                }
-            });
-    }
+    opaque.for_each_in_front(prep, tile, list, |i, _, _, _, k| {
+        keys[cursor[i] as usize] = k;
+        cursor[i] += 1;
+    });
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (x, y) = (

@@ -3,7 +3,7 @@
 //! after visibility is known. Its keys hide the translucent fragments behind
 //! it; its colours are the base the translucent result is composited over.
 
-use super::setup::Prepared;
+use super::setup::{Prepared, SubTri};
 use super::shade::{alpha_at, depth_at, shade, ShadeParams};
 use super::tiles::Tile;
 use crate::fragment::sort_key;
@@ -17,6 +17,33 @@ pub struct OpaqueTile {
     pub base: Vec<[f32; 4]>,
     /// Opaque fragments depth tested.
     pub fragments: u64,
+}
+
+impl OpaqueTile {
+    /// Calls `f(i, x, y, sub, key)` for every fragment of the screen
+    /// triangles `list` in `tile` that lies in front of the opaque surface,
+    /// in list order (`i`: the pixel's index in the tile, `key`: the
+    /// fragment's (depth, primitive) sort key).
+    #[inline]
+    pub fn for_each_in_front<'p>(
+        &self,
+        prep: &'p Prepared,
+        tile: &Tile,
+        list: &[u32],
+        mut f: impl FnMut(usize, u32, u32, &'p SubTri, u64),
+    ) {
+        for &s in list {
+            let sub = &prep.subs[s as usize];
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let i = tile.local(x, y);
+                    let k = sort_key(depth_at(sub, e), s);
+                    if k < self.keys[i] {
+                        f(i, x, y, sub, k);
+                    }
+                });
+        }
+    }
 }
 
 /// Visibility of the opaque pass: the nearest key and screen triangle per

@@ -6,12 +6,11 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{depth_at, shade, ShadeParams};
+use super::shade::{shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::operators::{finish_over, painter_start};
 use crate::composite::over;
-use crate::fragment::sort_key;
 
 /// Paints one tile; `list` is already in back-to-front order.
 pub fn painter_tile(
@@ -24,17 +23,10 @@ pub fn painter_tile(
     let n = tile.len();
     let mut acc: Vec<_> = opaque.base.iter().map(|b| painter_start(*b)).collect();
     let mut fragments = 0u64;
-    for &s in list {
-        let sub = &prep.subs[s as usize];
-        sub.tri
-            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                let i = tile.local(x, y);
-                if sort_key(depth_at(sub, e), s) < opaque.keys[i] {
-                    fragments += 1;
-                    acc[i] = over(&shade(prep, sub, x, y, params), acc[i]);
-                }
-            });
-    }
+    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, _| {
+        fragments += 1;
+        acc[i] = over(&shade(prep, sub, x, y, params), acc[i]);
+    });
     TileOut {
         pixels: (0..n)
             .map(|i| finish_over(acc[i], opaque.base[i][3]))
