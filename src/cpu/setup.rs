@@ -16,8 +16,9 @@
 //! lies within a 1/256-pixel step of them. Where Vulkan leaves that
 //! rounding to the implementation, this file rounds as Mesa's draw module
 //! and llvmpipe do (lavapipe is the GPU the tests run on; llvmpipe
-//! enables no guard band when a depth buffer or a non-8-bit target is
-//! bound, which is every pass here): planes in Mesa's order (x, y, near,
+//! enables a guard band only for a lone RGBA8/BGRA8 colour target without
+//! depth, and every pass here binds an R8 dummy, RGBA32F or a depth
+//! buffer instead): planes in Mesa's order (x, y, near,
 //! far), only the planes some original vertex lies outside, each new
 //! vertex interpolated from the edge's end nearer the plane, window
 //! coordinates `x / w * s + t` rounded once per operation for new

@@ -181,16 +181,42 @@ pub fn draw_pass(
     slots: std::ops::Range<u32>,
     scissor: Option<(u32, u32, u32, u32)>,
 ) {
+    let ops = wgpu::Operations {
+        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+        store: wgpu::StoreOp::Discard,
+    };
+    draw_pass_into(
+        ctx,
+        enc,
+        label,
+        (dummy, ops),
+        pipeline,
+        group1,
+        slots,
+        scissor,
+    );
+}
+
+/// [`draw_pass`] into the colour target `target` (its view and load/store
+/// operations).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_pass_into(
+    ctx: &FrameCtx,
+    enc: &mut wgpu::CommandEncoder,
+    label: &str,
+    target: (&wgpu::TextureView, wgpu::Operations<wgpu::Color>),
+    pipeline: &wgpu::RenderPipeline,
+    group1: &wgpu::BindGroup,
+    slots: std::ops::Range<u32>,
+    scissor: Option<(u32, u32, u32, u32)>,
+) {
     let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view: dummy,
+            view: target.0,
             depth_slice: None,
             resolve_target: None,
-            ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                store: wgpu::StoreOp::Discard,
-            },
+            ops: target.1,
         })],
         depth_stencil_attachment: None,
         timestamp_writes: ctx.timer.render(),

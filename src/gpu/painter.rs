@@ -16,11 +16,12 @@
 //! unsupported.
 
 use super::layout::counter;
-use super::opaque::{color_target, OpaqueTargets};
+use super::opaque::{color_target, draw_pass_into, OpaqueTargets};
 use super::{FrameCtx, Group1};
 use crate::error::Result;
 use crate::frame::RenderStats;
 
+/// Draws the painter's order into `view` with over blending.
 fn blend_pass(
     ctx: &FrameCtx,
     enc: &mut wgpu::CommandEncoder,
@@ -30,30 +31,12 @@ fn blend_pass(
     pipeline: &wgpu::RenderPipeline,
     group: &wgpu::BindGroup,
 ) {
+    let ops = wgpu::Operations {
+        load,
+        store: wgpu::StoreOp::Store,
+    };
     let slots = ctx.data.painter.clone();
-    let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-        label: Some(label),
-        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view,
-            depth_slice: None,
-            resolve_target: None,
-            ops: wgpu::Operations {
-                load,
-                store: wgpu::StoreOp::Store,
-            },
-        })],
-        depth_stencil_attachment: None,
-        timestamp_writes: ctx.timer.render(),
-        occlusion_query_set: None,
-        multiview_mask: None,
-    });
-    if slots.is_empty() {
-        return;
-    }
-    pass.set_pipeline(pipeline);
-    pass.set_bind_group(0, &ctx.scene_group, &[]);
-    pass.set_bind_group(1, group, &[]);
-    pass.draw(slots.start * 3..slots.end * 3, 0..1);
+    draw_pass_into(ctx, enc, label, (view, ops), pipeline, group, slots, None);
 }
 
 /// Runs a painter (the order is already in the draw-order buffer).
