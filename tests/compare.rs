@@ -246,10 +246,11 @@ fn assert_same_report(a: &Report, b: &Report) {
 }
 
 fn options(width: u32, height: u32) -> RenderOptions {
-    let mut opts = RenderOptions::default();
-    opts.width = width;
-    opts.height = height;
-    opts
+    RenderOptions {
+        width,
+        height,
+        ..RenderOptions::default()
+    }
 }
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -926,7 +926,9 @@ fn wgsl_shading_conforms() {
         (3, [10.0, 400.0, 0.8, 0.0], [0.3, 0.3, 0.3, 0.0]),
         (3, [0.0, 0.0, 0.8, 0.0], [0.3, 0.3, 0.3, 0.0]),
     ];
-    // (l, v): general, mirror (n.h = 1), grazing, below the horizon, opposite.
+    // (l, v): general, mirror (n.h = 1), grazing (1.5707: just under pi/2 on
+    // purpose), below the horizon, opposite.
+    #[allow(clippy::approx_constant)]
     let dirs = [
         (unit(0.6, 0.3), unit(0.4, 2.5)),
         (unit(0.5, 0.0), unit(0.5, std::f32::consts::PI)),

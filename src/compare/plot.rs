@@ -85,6 +85,7 @@ fn strategy_colour(i: usize) -> RGBColor {
 
 /// A tick label of a log axis: only at mantissas 1, 2 and 5, so that the
 /// light lines between stay unlabelled.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take the first branch
 fn log_tick(v: f64) -> String {
     if !(v > 0.0) {
         return String::new();

@@ -88,15 +88,14 @@ impl ScreenTri {
         let order = if front { [0, 1, 2] } else { [0, 2, 1] };
         let x = order.map(|i| x[i]);
         let y = order.map(|i| y[i]);
-        let mut bias = [0i64; 3];
-        for k in 0..3 {
-            let (a, b) = (k, (k + 1) % 3);
-            bias[k] = if is_top_left(x[b] - x[a], y[b] - y[a]) {
+        let bias: [i64; 3] = std::array::from_fn(|a| {
+            let b = (a + 1) % 3;
+            if is_top_left(x[b] - x[a], y[b] - y[a]) {
                 0
             } else {
                 -1
-            };
-        }
+            }
+        });
         // Pixel centres (px + 0.5) inside the bounding box.
         let lo = |v: i64| ((v - ONE / 2 + ONE - 1).div_euclid(ONE)).max(0);
         let hi = |v: i64, n: u32| ((v - ONE / 2).div_euclid(ONE)).min(n as i64 - 1);

@@ -423,7 +423,7 @@ impl<'a> Prepared<'a> {
             height,
             shading,
         };
-        let per_tri: Vec<Result<(Option<Triangle>, Vec<SubTri>), f32>> = jobs
+        let per_tri: Vec<SetupResult> = jobs
             .par_iter()
             .enumerate()
             .map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti))
@@ -494,6 +494,10 @@ impl<'a> Prepared<'a> {
     }
 }
 
+/// A triangle after setup (`None`: nothing of it in view or culled) and
+/// its screen triangles, or the `w` that makes it unplaceable.
+type SetupResult = Result<(Option<Triangle>, Vec<SubTri>), f32>;
+
 struct SetupCtx<'s> {
     scene: &'s Scene,
     vp: Mat4,
@@ -506,7 +510,7 @@ struct SetupCtx<'s> {
 }
 
 impl SetupCtx<'_> {
-    fn setup(&self, prim: u32, mi: u32, ti: u32) -> Result<(Option<Triangle>, Vec<SubTri>), f32> {
+    fn setup(&self, prim: u32, mi: u32, ti: u32) -> SetupResult {
         let mesh = &self.scene.meshes[mi as usize];
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];

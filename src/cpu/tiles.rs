@@ -28,7 +28,8 @@ impl Tile {
     pub fn height(&self) -> u32 {
         self.y1 - self.y0 + 1
     }
-    /// Pixels in the tile.
+    /// Pixels in the tile (never 0: the bounds are inclusive).
+    #[allow(clippy::len_without_is_empty)]
     pub fn len(&self) -> usize {
         (self.width() * self.height()) as usize
     }

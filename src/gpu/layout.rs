@@ -226,8 +226,11 @@ pub const BYTES_PER_FRAGMENT: u64 = std::mem::size_of::<[u32; 2]>() as u64;
 /// The shared WGSL declarations.
 pub const LAYOUT_WGSL: &str = include_str!("shaders/layout.wgsl");
 
-/// (struct name, size, [(member, offset)]) of every shared struct, Rust side.
-pub fn rust_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+/// A struct's name, size and (member, offset) list.
+pub type StructLayout = (&'static str, usize, Vec<(&'static str, usize)>);
+
+/// The [`StructLayout`] of every shared struct, Rust side.
+pub fn rust_layouts() -> Vec<StructLayout> {
     macro_rules! layout {
         ($t:ty, $name:literal, [$($f:ident),*]) => {
             ($name, std::mem::size_of::<$t>(), vec![$((stringify!($f), std::mem::offset_of!($t, $f))),*])

@@ -312,7 +312,7 @@ mod tests {
 
     proptest! {
         #[test]
-        fn non_negative_and_reciprocal(t1 in 0.0f32..1.55, p1 in 0.0f32..6.28, t2 in 0.0f32..1.55, p2 in 0.0f32..6.28) {
+        fn non_negative_and_reciprocal(t1 in 0.0f32..1.55, p1 in 0.0f32..std::f32::consts::TAU, t2 in 0.0f32..1.55, p2 in 0.0f32..std::f32::consts::TAU) {
             let (n, t, b) = (Vec3::Z, Vec3::X, Vec3::Y);
             let (l, v) = (unit(t1, p1), unit(t2, p2));
             for m in models() {
@@ -329,7 +329,7 @@ mod tests {
         }
 
         #[test]
-        fn ashikhmin_isotropic_when_exponents_equal(t1 in 0.0f32..1.5, p1 in 0.0f32..6.28, t2 in 0.0f32..1.5, p2 in 0.0f32..6.28, rot in 0.0f32..6.28) {
+        fn ashikhmin_isotropic_when_exponents_equal(t1 in 0.0f32..1.5, p1 in 0.0f32..std::f32::consts::TAU, t2 in 0.0f32..1.5, p2 in 0.0f32..std::f32::consts::TAU, rot in 0.0f32..std::f32::consts::TAU) {
             let m = Illumination::AshikhminShirley { nu: 50.0, nv: 50.0, rs: Vec3::splat(0.2), rd: 0.5 };
             let (l, v) = (unit(t1, p1), unit(t2, p2));
             let f = brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);

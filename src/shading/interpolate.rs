@@ -104,6 +104,7 @@ pub const MIN_NORMAL_LENGTH: f32 = 1e-4;
 /// points away from the face (`n . face < 0`: the vertex normals do not
 /// represent this side of the surface), the face normal is returned instead.
 #[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN length must take the face normal
 pub fn phong_normal(w: Vec3, n0: Vec3, n1: Vec3, n2: Vec3, face: Vec3) -> Vec3 {
     let n = lerp3(w, n0, n1, n2);
     let len = n.length();

@@ -40,9 +40,11 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let scene = super::load_scene(&args.scene, args.force_alpha)?;
     let (width, height) = oit::options::parse_size(&args.size)?;
-    let mut base = RenderOptions::default();
-    base.width = width;
-    base.height = height;
+    let base = RenderOptions {
+        width,
+        height,
+        ..RenderOptions::default()
+    };
     let runs = compare::run_set(args.backend, args.strategies.as_deref(), args.opacity);
     let report =
         compare::run_comparison(&scene, &args.scene, &base, &runs, &args.out_dir, |line| {
