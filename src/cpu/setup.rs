@@ -136,7 +136,7 @@ struct ClipVert {
 /// planes in Mesa's order: `x <= w`, `x >= -w`, `y <= w`, `y >= -w`,
 /// `z >= 0`, `z <= w`.
 #[inline]
-pub(crate) fn plane_dist(k: u32, p: Vec4) -> f32 {
+fn plane_dist(k: u32, p: Vec4) -> f32 {
     match k {
         0 => p.w - p.x,
         1 => p.x + p.w,
@@ -149,7 +149,7 @@ pub(crate) fn plane_dist(k: u32, p: Vec4) -> f32 {
 
 /// The planes (bit `k` for plane `k`) that some of `clip` lies strictly
 /// outside; NaN distances set no bit.
-pub(crate) fn outside_mask(clip: &[Vec4; 3]) -> u32 {
+fn outside_mask(clip: &[Vec4; 3]) -> u32 {
     (0..6)
         .filter(|&k| clip.iter().any(|&c| plane_dist(k, c) < 0.0))
         .fold(0, |m, k| m | (1 << k))
@@ -315,9 +315,10 @@ pub fn check_scene_placeable(scene: &Scene, width: u32, height: u32) -> crate::R
 
 /// Window coordinates (pixels, y down) of clip-space `p`: Vulkan's
 /// viewport transform `x_d * s + t` with wgpu's flipped viewport
-/// (`s_y = -h / 2`), fused for an original vertex, see the module docs.
+/// (`s_y = -h / 2`), fused for an original vertex, see the module docs;
+/// and `1 / w`.
 #[inline]
-pub(crate) fn window_xy(p: Vec4, width: u32, height: u32, original: bool) -> (f32, f32) {
+fn window_xy(p: Vec4, width: u32, height: u32, original: bool) -> (f32, f32, f32) {
     let iw = 1.0 / p.w;
     let (nx, ny) = (
         (p.x * iw).clamp(-NDC_BOUND, NDC_BOUND),
@@ -326,9 +327,9 @@ pub(crate) fn window_xy(p: Vec4, width: u32, height: u32, original: bool) -> (f3
     let (sx, tx) = (width as f32 * 0.5, width as f32 * 0.5);
     let (sy, ty) = (height as f32 * -0.5, height as f32 * 0.5);
     if original {
-        (nx.mul_add(sx, tx), ny.mul_add(sy, ty))
+        (nx.mul_add(sx, tx), ny.mul_add(sy, ty), iw)
     } else {
-        (nx * sx + tx, ny * sy + ty)
+        (nx * sx + tx, ny * sy + ty, iw)
     }
 }
 
@@ -523,8 +524,7 @@ impl SetupCtx<'_> {
         let screen: Vec<(i64, i64, f32, f32)> = poly
             .iter()
             .map(|v| {
-                let iw = 1.0 / v.p.w;
-                let (x, y) = window_xy(v.p, self.width, self.height, v.original);
+                let (x, y, iw) = window_xy(v.p, self.width, self.height, v.original);
                 (snap(x), snap(y), (v.p.z * iw).clamp(0.0, 1.0), iw)
             })
             .collect();

@@ -1460,15 +1460,7 @@ impl Importer<'_> {
             }
         };
         let (width, height, texels) = (decoded.0, decoded.1, decoded.2.clone());
-        let mut texture = Texture {
-            name,
-            width,
-            height,
-            texels,
-            wrap_u,
-            wrap_v,
-            mips: Vec::new(),
-        };
+        let mut texture = Texture::base_only(name, width, height, texels, wrap_u, wrap_v);
         if mipmapped {
             texture.build_mips();
         }

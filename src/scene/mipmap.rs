@@ -157,7 +157,22 @@ impl Texture {
         wrap_u: super::Wrap,
         wrap_v: super::Wrap,
     ) -> Texture {
-        let mut t = Texture {
+        let mut t = Texture::base_only(name, width, height, texels, wrap_u, wrap_v);
+        t.build_mips();
+        t
+    }
+
+    /// A texture without a mip chain (sampled from the base level; glTF's
+    /// `NEAREST` / `LINEAR` minification filters).
+    pub fn base_only(
+        name: impl Into<String>,
+        width: u32,
+        height: u32,
+        texels: Vec<Vec4>,
+        wrap_u: super::Wrap,
+        wrap_v: super::Wrap,
+    ) -> Texture {
+        Texture {
             name: name.into(),
             width,
             height,
@@ -165,9 +180,7 @@ impl Texture {
             wrap_u,
             wrap_v,
             mips: Vec::new(),
-        };
-        t.build_mips();
-        t
+        }
     }
 
     /// Rebuilds the mip chain from the base level (after editing `texels`).
