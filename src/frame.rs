@@ -42,7 +42,7 @@ pub struct Frame {
     /// Work done.
     pub stats: RenderStats,
     /// For `Strategy::Auto`: what it chose and why.
-    pub auto: Option<crate::scene::analysis::AutoChoice>,
+    pub auto: Option<crate::pipeline::analysis::AutoChoice>,
 }
 
 /// Linear to sRGB transfer function, input clamped to [0, 1].

@@ -5,9 +5,11 @@
 //! truth) under two opacity models (exact emission-absorption and its
 //! linearisation), and measures how far each is from the ground truth.
 //!
-//! The pipeline, as in `DESIGN.md`: [`scene`] → vertex stage and
-//! [`cpu::raster`] → the shared fragment stage [`shading`] → [`Fragment`] →
-//! [`composite`] → [`Frame`] → [`compare`].
+//! The pipeline, as in `DESIGN.md`: [`scene`] → [`vertex`] stage →
+//! rasterizer ([`cpu::raster`] or the GPU's) → the shared fragment stage
+//! [`shading`] → [`Fragment`] → [`composite`] → [`Frame`] → [`compare`].
+//! Every render goes through one driver, [`pipeline::render_on`], over a
+//! [`pipeline::BackEnd`]; every strategy is one entry of [`strategy::TABLE`].
 //!
 //! ```
 //! use oit::{render, RenderOptions, Strategy, scene::presets};
@@ -28,9 +30,12 @@ pub mod frame;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod options;
+pub mod pipeline;
 pub mod scene;
 pub mod shading;
 pub mod stability;
+pub mod strategy;
+pub mod vertex;
 
 pub use error::{Error, Result};
 

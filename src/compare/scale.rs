@@ -25,7 +25,7 @@ use super::sweep::{csv_cell, is_skip, median, push_skip, timed, write_study, Ski
 use crate::cpu::CpuRenderer;
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy, MAX_DIMENSION};
-use crate::scene::analysis::analyze;
+use crate::pipeline::analysis::analyze;
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
 use serde::{Deserialize, Serialize};

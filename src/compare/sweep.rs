@@ -37,7 +37,7 @@ use crate::cpu::CpuRenderer;
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 use crate::options::{Backend, RenderOptions, Strategy};
-use crate::scene::analysis::analyze;
+use crate::pipeline::analysis::analyze;
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
 use serde::{Deserialize, Serialize};

@@ -13,7 +13,8 @@ use super::setup::Prepared;
 use super::shade::{shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
-use crate::composite::{abuffer::resolve, abuffer::BYTES_PER_FRAGMENT, finish};
+use crate::composite::{abuffer::resolve, finish};
+use crate::strategy::{Demand, Strategy};
 use crate::error::{Error, Result};
 
 /// Resolves one tile.
@@ -34,7 +35,12 @@ pub fn abuffer_tile(
     let total = offsets[n] as usize;
     // Checked before allocating: a tile never asks for more than its share
     // of the budget, and never drops a fragment to fit.
-    let need = total as u64 * BYTES_PER_FRAGMENT + (n as u64 + 1) * 4;
+    let need = Strategy::ABuffer.cpu_bytes(&Demand {
+        pixels: n as u64,
+        tiles: 1,
+        fragments: total as u64,
+        max_depth: 0,
+    });
     if need > budget {
         return Err(Error::OutOfMemory {
             what: format!(

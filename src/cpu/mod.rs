@@ -19,15 +19,15 @@ pub mod tiles;
 
 use crate::composite::painter::{object_order, triangle_order};
 use crate::error::{Error, Result};
-use crate::frame::{Frame, RenderStats, Timing};
+use crate::frame::{Frame, RenderStats};
 use crate::options::{Backend, RenderOptions, Strategy};
-use crate::scene::analysis::{self as scene_analysis, AutoChoice};
+use crate::pipeline::{analysis as plan, BackEnd, Drawn};
 use crate::scene::Scene;
+use crate::strategy::Demand;
 use rayon::prelude::*;
 use setup::Prepared;
 use shade::ShadeParams;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
 
 /// What a strategy returns for one tile.
 pub struct TileOut {
@@ -51,7 +51,7 @@ pub struct CpuRenderer {
 /// The process's pool of `threads` workers (`None`: one per core), built
 /// on first use and kept, so a renderer per frame (`crate::render`) spawns
 /// no threads after the first.
-fn shared_pool(threads: Option<usize>) -> Result<Arc<rayon::ThreadPool>> {
+pub(crate) fn shared_pool(threads: Option<usize>) -> Result<Arc<rayon::ThreadPool>> {
     static POOLS: Mutex<Vec<(Option<usize>, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
     let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
     if let Some((_, p)) = pools.iter().find(|(n, _)| *n == threads) {
@@ -78,29 +78,30 @@ impl CpuRenderer {
         })
     }
 
-    /// Renders `scene` with `opts` (the back end field is not consulted).
+    /// Renders `scene` with `opts` through the driver (the back end field
+    /// is not consulted).
     pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-        opts.validate()?;
-        scene.validate()?;
-        let start = Instant::now();
-        let frame = self.pool.install(|| -> Result<Frame> {
-            if opts.strategy != Strategy::Auto {
-                return render_frame(scene, opts);
-            }
-            let choice = if scene_analysis::has_translucent(scene) {
-                scene_analysis::choose(&scene_analysis::analyze(scene, opts)?, Backend::Cpu)
-            } else {
-                AutoChoice { chosen: Strategy::ZBuffer, explain: "the scene has no translucent primitive: a plain z-buffer pass, no compositing storage".into() }
-            };
-            let frame = render_frame(scene, &RenderOptions { strategy: choice.chosen, ..opts.clone() })?;
-            Ok(Frame { auto: Some(choice), ..frame })
-        })?;
-        Ok(Frame {
-            timing: Timing {
-                wall_ms: start.elapsed().as_secs_f64() * 1e3,
-                gpu_ms: None,
-            },
-            ..frame
+        crate::pipeline::render_on(self, scene, opts)
+    }
+}
+
+impl BackEnd for CpuRenderer {
+    fn kind(&self) -> Backend {
+        Backend::Cpu
+    }
+
+    /// A peel pass costs one rasterization of the translucent geometry; the
+    /// A-buffer two plus its sort (`pipeline::analysis::CPU_PEEL_MAX_LAYERS`).
+    fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64 {
+        plan::pass_cost(strategy, demand, plan::CPU_PEEL_MAX_LAYERS)
+    }
+
+    fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn> {
+        let frame = self.pool.install(|| render_frame(scene, opts))?;
+        Ok(Drawn {
+            pixels: frame.pixels,
+            stats: frame.stats,
+            gpu_ms: None,
         })
     }
 }
@@ -164,7 +165,13 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
                 Strategy::PainterObject | Strategy::PainterTriangle => {
                     painter::painter_tile(&prep, t, list, &o, params)
                 }
-                Strategy::ZBuffer | Strategy::Auto => zbuffer_tile(&prep, t, list, &o),
+                Strategy::ZBuffer => zbuffer_tile(&prep, t, list, &o),
+                Strategy::Auto => {
+                    return Err(Error::option(
+                        "strategy",
+                        "auto reached the CPU's draw unresolved (the driver plans it first)",
+                    ))
+                }
             };
             Ok((out, o.fragments))
         })
@@ -181,12 +188,6 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         stats.peak_bytes += out.bytes;
         stats.layers = stats.layers.max(out.layers);
         stats.left_out += out.left_out;
-    }
-    if opts.strategy == Strategy::ZBuffer && stats.fragments > 0 {
-        return Err(Error::option(
-            "strategy",
-            format!("zbuffer cannot composite the {} translucent fragments in view: use abuffer, peel, a painter or auto", stats.fragments),
-        ));
     }
     frame.stats = stats;
     Ok(frame)

@@ -11,6 +11,7 @@ use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::operators::{finish_over, painter_start};
 use crate::composite::over;
+use crate::strategy::{Demand, Strategy};
 
 /// Paints one tile; `list` is already in back-to-front order.
 pub fn painter_tile(
@@ -32,7 +33,10 @@ pub fn painter_tile(
             .map(|i| finish_over(acc[i], opaque.base[i][3]))
             .collect(),
         fragments,
-        bytes: n as u64 * 12,
+        bytes: Strategy::PainterTriangle.cpu_bytes(&Demand {
+            pixels: n as u64,
+            ..Demand::default()
+        }),
         layers: 0,
         left_out: 0,
     }

@@ -17,6 +17,7 @@ use super::TileOut;
 use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
 use crate::composite::{finish, under, Accum};
 use crate::fragment::sort_key;
+use crate::strategy::{Demand, Strategy};
 
 /// Peels one tile.
 pub fn peel_tile(
@@ -91,7 +92,10 @@ pub fn peel_tile(
     TileOut {
         pixels: (0..n).map(|i| finish(acc[i], opaque.base[i])).collect(),
         fragments: fragments + left_out,
-        bytes: n as u64 * 16,
+        bytes: Strategy::Peel { max_layers: None }.cpu_bytes(&Demand {
+            pixels: n as u64,
+            ..Demand::default()
+        }),
         layers,
         left_out,
     }

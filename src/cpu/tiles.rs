@@ -40,6 +40,11 @@ impl Tile {
     }
 }
 
+/// The number of tiles covering a `width` x `height` frame.
+pub fn count(width: u32, height: u32) -> u64 {
+    u64::from(width.div_ceil(TILE)) * u64::from(height.div_ceil(TILE))
+}
+
 /// The tile grid of a `width x height` viewport.
 pub fn grid(width: u32, height: u32) -> (u32, Vec<Tile>) {
     let tx = width.div_ceil(TILE);

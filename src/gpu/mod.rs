@@ -35,15 +35,16 @@ pub mod variants;
 pub mod zbuffer;
 
 use crate::error::{Error, Result};
-use crate::frame::{Frame, RenderStats, Timing};
-use crate::options::{RenderOptions, Strategy};
+use crate::frame::{Frame, RenderStats};
+use crate::options::{Backend, RenderOptions, Strategy};
+use crate::pipeline::{analysis as plan, BackEnd, Drawn};
 use crate::scene::Scene;
+use crate::strategy::Demand;
 use layout::{counter, TileRect};
 use pipelines::Pipelines;
 use setup::SceneData;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
 use variants::ShaderFeatures;
 use wgpu::util::DeviceExt;
 
@@ -199,77 +200,10 @@ impl GpuRenderer {
         );
     }
 
-    /// Renders `scene` with `opts` (the back end field is not consulted).
+    /// Renders `scene` with `opts` through the driver (the back end field
+    /// is not consulted).
     pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-        opts.validate()?;
-        scene.validate()?;
-        let max_dim = self.device.limits().max_texture_dimension_2d;
-        if opts.width > max_dim || opts.height > max_dim {
-            return Err(Error::Unsupported {
-                backend: "gpu",
-                what: format!(
-                    "{}x{} (the device's largest texture is {max_dim})",
-                    opts.width, opts.height
-                ),
-            });
-        }
-        // A triangle f32 cannot place is refused as on the CPU, not left
-        // to the hardware to draw what it can of it or drop.
-        crate::cpu::setup::check_scene_placeable(scene, opts.width, opts.height)?;
-        // The scene's shader variant, compiled on first use: a one-time
-        // cost, outside the frame's wall time.
-        self.pipelines_for(&ShaderFeatures::of_scene(scene))?;
-        let start = Instant::now();
-        if opts.strategy == Strategy::Auto {
-            // The analysis runs on the CPU rasterizer (it shades nothing);
-            // the choice uses the GPU's cost model.
-            let choice = if crate::scene::analysis::has_translucent(scene) {
-                crate::scene::analysis::choose(
-                    &crate::scene::analysis::analyze(scene, opts)?,
-                    crate::Backend::Gpu,
-                )
-            } else {
-                crate::scene::analysis::AutoChoice {
-                    chosen: Strategy::ZBuffer,
-                    explain: "the scene has no translucent primitive: a plain z-buffer pass, no compositing storage".into(),
-                }
-            };
-            let frame = self.render(
-                scene,
-                &RenderOptions {
-                    strategy: choice.chosen,
-                    ..opts.clone()
-                },
-            )?;
-            return Ok(Frame {
-                timing: Timing {
-                    wall_ms: start.elapsed().as_secs_f64() * 1e3,
-                    ..frame.timing
-                },
-                auto: Some(choice),
-                ..frame
-            });
-        }
-        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let result = self.render_frame(scene, opts);
-        let oom_err = pollster::block_on(oom.pop());
-        let val_err = pollster::block_on(validation.pop());
-        if let Some(e) = val_err.or(oom_err) {
-            return Err(Error::Gpu(e.to_string()));
-        }
-        let (pixels, stats, gpu_ms) = result?;
-        Ok(Frame {
-            width: opts.width,
-            height: opts.height,
-            pixels,
-            timing: Timing {
-                wall_ms: start.elapsed().as_secs_f64() * 1e3,
-                gpu_ms,
-            },
-            stats,
-            auto: None,
-        })
+        crate::pipeline::render_on(self, scene, opts)
     }
 
     fn render_frame(
@@ -281,19 +215,13 @@ impl GpuRenderer {
         if matches!(
             opts.strategy,
             Strategy::PainterObject | Strategy::PainterTriangle
-        ) {
-            if !self.float32_blendable {
-                return Err(Error::Unsupported {
-                    backend: "gpu",
-                    what: "painters without FLOAT32_BLENDABLE (f32 blending)".into(),
-                });
-            }
-            if data.coloured_opacity && !self.dual_source {
-                return Err(Error::Unsupported {
-                    backend: "gpu",
-                    what: "painters with coloured absorption (per-channel opacity) without DUAL_SOURCE_BLENDING".into(),
-                });
-            }
+        ) && data.coloured_opacity
+            && !self.dual_source
+        {
+            return Err(Error::Unsupported {
+                backend: "gpu",
+                what: "painters with coloured absorption (per-channel opacity) without DUAL_SOURCE_BLENDING".into(),
+            });
         }
         let p = self.pipelines_for(&data.features)?;
         let ctx = FrameCtx::new(self, p, &data, opts);
@@ -303,22 +231,14 @@ impl GpuRenderer {
             Strategy::ABuffer => abuffer::run(&ctx, &opaque)?,
             Strategy::Peel { max_layers } => peel::run(&ctx, &opaque, max_layers)?,
             Strategy::PainterObject | Strategy::PainterTriangle => painter::run(&ctx, &opaque)?,
-            Strategy::ZBuffer => {
-                // Translucent fragments in view: refuse, never drop them.
-                let (pixels, stats) = zbuffer::run(&ctx, &opaque)?;
-                if stats.fragments > 0 {
-                    return Err(Error::option(
-                        "strategy",
-                        format!("zbuffer cannot composite the {} translucent fragments in view: use abuffer, peel, a painter or auto", stats.fragments),
-                    ));
-                }
-                (pixels, stats)
-            }
-            other => {
-                return Err(Error::Unsupported {
-                    backend: "gpu",
-                    what: format!("the {other} strategy (not built on the GPU yet)"),
-                });
+            // Counts the translucent fragments in view, so that the driver
+            // refuses the frame rather than drop them.
+            Strategy::ZBuffer => zbuffer::run(&ctx, &opaque)?,
+            Strategy::Auto => {
+                return Err(Error::option(
+                    "strategy",
+                    "auto reached the GPU's draw unresolved (the driver plans it first)",
+                ))
             }
         };
         stats.opaque_fragments = opaque_fragments;
@@ -368,6 +288,66 @@ impl GpuRenderer {
     pub(crate) fn read_pixels(&self, src: &wgpu::Buffer, count: usize) -> Result<Vec<[f32; 4]>> {
         let bytes = self.read_buffer(src, count as u64 * 16)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}
+
+impl BackEnd for GpuRenderer {
+    fn kind(&self) -> Backend {
+        Backend::Gpu
+    }
+
+    fn check(&self, _scene: &Scene, opts: &RenderOptions) -> Result<()> {
+        let max_dim = self.device.limits().max_texture_dimension_2d;
+        if opts.width > max_dim || opts.height > max_dim {
+            return Err(Error::Unsupported {
+                backend: "gpu",
+                what: format!(
+                    "{}x{} (the device's largest texture is {max_dim})",
+                    opts.width, opts.height
+                ),
+            });
+        }
+        if matches!(
+            opts.strategy,
+            Strategy::PainterObject | Strategy::PainterTriangle
+        ) && !self.float32_blendable
+        {
+            return Err(Error::Unsupported {
+                backend: "gpu",
+                what: "painters without FLOAT32_BLENDABLE (f32 blending)".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The scene's shader variant, compiled on first use: a one-time cost,
+    /// outside the frame's wall time.
+    fn prepare(&self, scene: &Scene) -> Result<()> {
+        self.pipelines_for(&ShaderFeatures::of_scene(scene))
+            .map(|_| ())
+    }
+
+    /// A peel pass is a cheap draw, but the A-buffer needs atomics and a
+    /// sorting resolve (`pipeline::analysis::GPU_PEEL_MAX_LAYERS`).
+    fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64 {
+        plan::pass_cost(strategy, demand, plan::GPU_PEEL_MAX_LAYERS)
+    }
+
+    fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn> {
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let result = self.render_frame(scene, opts);
+        let oom_err = pollster::block_on(oom.pop());
+        let val_err = pollster::block_on(validation.pop());
+        if let Some(e) = val_err.or(oom_err) {
+            return Err(Error::Gpu(e.to_string()));
+        }
+        let (pixels, stats, gpu_ms) = result?;
+        Ok(Drawn {
+            pixels,
+            stats,
+            gpu_ms,
+        })
     }
 }
 

@@ -1,6 +1,5 @@
-//! The scene as the GPU sees it: the host half of the vertex stage
-//! (mirroring `cpu/setup.rs`). Camera, lights and tangents are chosen exactly
-//! as the CPU chooses them; vertices, triangles, materials, lights and
+//! The scene as the GPU sees it: the host half of the vertex stage. Camera,
+//! lights and tangents come from `vertex/` (as the CPU's do); vertices, triangles, materials, lights and
 //! texels are flattened into the [`layout`](super::layout) structs; the draw
 //! order buffer lists the opaque primitives, then the translucent ones in
 //! primitive order, then (for the painters) the painter's order.
@@ -9,7 +8,6 @@
 use super::layout::*;
 use super::variants::ShaderFeatures;
 use crate::composite::painter::{object_order, triangle_order};
-use crate::cpu::setup::generate_tangents;
 use crate::options::{RenderOptions, Strategy};
 use crate::scene::{AlphaMode, Illumination, Light, Scene, ShadingMode, Wrap};
 use crate::shading::opacity::OpacityModel;
@@ -71,15 +69,11 @@ fn v4(v: glam::Vec3, w: f32) -> [f32; 4] {
 impl SceneData {
     /// Flattens a (validated) scene for a render with `opts`.
     pub fn new(scene: &Scene, opts: &RenderOptions) -> SceneData {
-        let cam = scene.camera_or_framing();
-        let view = cam.view();
-        let vp = cam.projection(opts.width as f32 / opts.height as f32) * view;
-        let lights = if scene.lights.is_empty() {
-            Scene::default_lights()
-        } else {
-            scene.lights.clone()
-        };
-        let lights: Vec<GpuLight> = lights
+        let v = crate::vertex::View::new(scene, opts.width, opts.height);
+        let (view, vp) = (v.view, v.view_proj);
+        let mesh_tangents = crate::vertex::tangents::for_scene(scene);
+        let lights: Vec<GpuLight> = v
+            .lights
             .iter()
             .map(|l| match *l {
                 Light::Directional {
@@ -176,14 +170,8 @@ impl SceneData {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let (mut opaque, mut translucent) = (Vec::new(), Vec::new());
         let features = ShaderFeatures::of_scene(scene);
-        for m in &scene.meshes {
+        for (m, tangents) in scene.meshes.iter().zip(&mesh_tangents) {
             let mat = &scene.materials[m.material];
-            // As the CPU: tangents only for anisotropic models, from the file or the UVs.
-            let tangents = if mat.illumination.is_anisotropic() {
-                generate_tangents(m)
-            } else {
-                None
-            };
             let base = vertices.len() as u32;
             for i in 0..m.positions.len() {
                 vertices.push(GpuVertex {
@@ -234,7 +222,7 @@ impl SceneData {
         });
         let globals = Globals {
             view_proj: vp.to_cols_array_2d(),
-            eye: v4(cam.eye, 1.0),
+            eye: v4(v.eye, 1.0),
             width: opts.width,
             height: opts.height,
             light_count: lights.len() as u32,

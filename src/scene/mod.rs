@@ -6,7 +6,6 @@
 //! everything a renderer relies on, so that bad data is an [`Error`], never a
 //! panic or a NaN in a frame.
 
-pub mod analysis;
 pub mod extreme;
 pub mod gltf;
 pub mod mipmap;

@@ -261,7 +261,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         height: a.size.1,
         ..RenderOptions::default()
     };
-    let an = oit::scene::analysis::analyze(&scene, &opts)?;
+    let an = oit::pipeline::analysis::analyze(&scene, &opts)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&an)?);
         return Ok(());
@@ -308,13 +308,17 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         "painter-triangle exact: {} ({})",
         an.painter_triangle.exact, an.painter_triangle.reason
     );
+    println!(
+        "  {:<18} {:>14} {:>14}  passes",
+        "storage", "cpu bytes", "gpu bytes"
+    );
     for c in &an.costs {
         println!(
-            "  {:<18} {:>12} bytes  {} passes",
-            c.strategy, c.cpu_bytes, c.passes
+            "  {:<18} {:>14} {:>14}  {}",
+            c.strategy, c.cpu_bytes, c.gpu_bytes, c.passes
         );
     }
-    let choice = oit::scene::analysis::choose(&an, oit::Backend::Cpu);
+    let choice = oit::pipeline::analysis::choose(&an, &oit::cpu::CpuRenderer::new(opts.threads)?);
     println!("auto (cpu) would run {}: {}", choice.chosen, choice.explain);
     Ok(())
 }

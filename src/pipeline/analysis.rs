@@ -1,36 +1,41 @@
-//! Scene analysis: what a scene and view need before anything is rendered.
+//! View analysis: what a scene and view need before anything is rendered,
+//! and the plan `--strategy auto` runs.
 //!
 //! Counts of opaque, masked and blended primitives; the shading modes and
 //! illumination models in use; the depth complexity of the translucent
-//! fragments (from a shading-free census on the CPU rasterizer); whether
-//! each painter's order is exact for this view, with the pair and pixel
-//! that break it when it is not; and the storage each strategy would need.
+//! fragments (from a shading-free census on the CPU rasterizer,
+//! `cpu/analysis.rs`); whether each painter's order is exact for this view,
+//! with the pair and pixel that break it when it is not; and the storage
+//! each strategy would need (the strategy table's formulas).
 //!
-//! `choose` turns an analysis into the strategy `--strategy auto` runs, with
-//! its reason. Rules, in order:
+//! [`choose`] turns an analysis into the strategy `auto` runs, with its
+//! reason. Rules, in order:
 //! 1. Nothing translucent in view: the z-buffer pass alone, no compositing
 //!    storage.
-//! 2. A painter's order equals the per-pixel (depth, primitive id) order at
-//!    every pixel: that painter (object order first, it sorts fewer items).
-//!    This is checked, not assumed, so `auto` is as exact as the A-buffer
-//!    (up to the rounding of over against under).
-//! 3. Otherwise peeling with exactly the needed number of layers, or the
-//!    A-buffer, whichever the back end's cost model says is cheaper: on the
-//!    CPU a peel pass costs one rasterization of the translucent geometry
-//!    and the A-buffer costs two plus a sort, so peeling wins only up to
-//!    [`CPU_PEEL_MAX_LAYERS`] layers; on the GPU, where a pass is a cheap
-//!    draw but the A-buffer needs atomics and a sorting resolve, up to
-//!    [`GPU_PEEL_MAX_LAYERS`].
+//! 2. Otherwise the cheapest strategy exact for the view by the back end's
+//!    cost model (`BackEnd::cost`, in rasterization passes), ties to the
+//!    one with a budget over the unconditionally exact A-buffer, then to
+//!    table order. A painter is exact when its order equals the per-pixel
+//!    (depth, primitive id) order at every pixel: checked, not assumed, so
+//!    `auto` is as exact as the A-buffer (up to the rounding of over
+//!    against under). Peeling is exact with exactly the needed number of
+//!    layers. On the CPU a peel pass costs one rasterization of the
+//!    translucent geometry and the A-buffer two plus a sort, so peeling wins
+//!    only up to [`CPU_PEEL_MAX_LAYERS`] layers; on the GPU, where a pass
+//!    is a cheap draw but the A-buffer needs atomics and a sorting resolve,
+//!    up to [`GPU_PEEL_MAX_LAYERS`].
 
-use crate::composite::abuffer::BYTES_PER_FRAGMENT;
+use super::BackEnd;
 use crate::cpu::analysis::{census, Violation};
 use crate::cpu::setup::Prepared;
 use crate::error::Result;
-use crate::options::{Backend, RenderOptions, Strategy};
+use crate::options::{Backend, RenderOptions};
 use crate::scene::{AlphaMode, Scene};
+use crate::strategy::{Demand, ExactWhen, Strategy, TABLE};
 use std::collections::BTreeSet;
 
-/// Peeling is chosen over the A-buffer on the CPU up to this many layers.
+/// The deepest view in which `auto` on the CPU peels rather than builds an
+/// A-buffer.
 pub const CPU_PEEL_MAX_LAYERS: u32 = 2;
 /// Peeling is chosen over the A-buffer on the GPU up to this many layers.
 pub const GPU_PEEL_MAX_LAYERS: u32 = 4;
@@ -75,6 +80,8 @@ pub struct Cost {
     pub strategy: String,
     /// Bytes of compositing storage on the CPU.
     pub cpu_bytes: u64,
+    /// Bytes of compositing storage on the GPU (untiled).
+    pub gpu_bytes: u64,
     /// Rasterization passes over the translucent geometry.
     pub passes: u32,
 }
@@ -108,6 +115,9 @@ pub struct Analysis {
     pub painter_triangle: Exactness,
     /// What each strategy would need.
     pub costs: Vec<Cost>,
+    /// The view's demand, for the storage formulas and cost models.
+    #[serde(skip)]
+    pub demand: Demand,
 }
 
 /// The strategy `auto` picked and why.
@@ -117,12 +127,6 @@ pub struct AutoChoice {
     pub chosen: Strategy,
     /// The reason, in a sentence.
     pub explain: String,
-}
-
-impl serde::Serialize for Strategy {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        s.serialize_str(&self.label())
-    }
 }
 
 fn describe(v: Option<Violation>, scene: &Scene, prep: &Prepared, what: &str) -> Exactness {
@@ -153,10 +157,15 @@ fn describe(v: Option<Violation>, scene: &Scene, prep: &Prepared, what: &str) ->
     }
 }
 
-/// Analyses `scene` for the view and size in `opts`.
+/// Analyses `scene` for the view and size in `opts`, on the CPU's pool of
+/// `opts.threads` workers.
 pub fn analyze(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
     opts.validate()?;
     scene.validate()?;
+    crate::cpu::shared_pool(opts.threads)?.install(|| analyze_here(scene, opts))
+}
+
+fn analyze_here(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
     let mut primitives = PrimitiveCounts::default();
     let mut modes = BTreeSet::new();
     let mut models = BTreeSet::new();
@@ -199,36 +208,30 @@ pub fn analyze(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
         }
         p
     };
-    let pixels = opts.width as u64 * opts.height as u64;
-    let tiles = (opts.width.div_ceil(crate::cpu::raster::TILE)
-        * opts.height.div_ceil(crate::cpu::raster::TILE)) as u64;
-    let costs = vec![
-        Cost {
-            strategy: "abuffer".into(),
-            cpu_bytes: c.fragments * BYTES_PER_FRAGMENT + (pixels + tiles) * 4,
-            passes: 2,
-        },
-        Cost {
-            strategy: format!("peel:{max}"),
-            cpu_bytes: pixels * 16,
-            passes: max + 1,
-        },
-        Cost {
-            strategy: "painter-object".into(),
-            cpu_bytes: pixels * 12,
-            passes: 1,
-        },
-        Cost {
-            strategy: "painter-triangle".into(),
-            cpu_bytes: pixels * 12,
-            passes: 1,
-        },
-        Cost {
-            strategy: "zbuffer".into(),
-            cpu_bytes: 0,
-            passes: 0,
-        },
-    ];
+    let demand = Demand {
+        pixels: opts.width as u64 * opts.height as u64,
+        tiles: crate::cpu::tiles::count(opts.width, opts.height),
+        fragments: c.fragments,
+        max_depth: max,
+    };
+    let costs = TABLE
+        .iter()
+        .filter_map(|e| {
+            // The variant exact for this view where a knob exists (`peel:K`
+            // with K the depth complexity), else the bare strategy; `auto`
+            // has no cost of its own.
+            let s = match e.knob {
+                Some(knob) => knob(max.max(1)),
+                None => e.name.parse().ok()?,
+            };
+            (s != Strategy::Auto).then(|| Cost {
+                strategy: s.label(),
+                cpu_bytes: s.cpu_bytes(&demand),
+                gpu_bytes: s.gpu_bytes(&demand),
+                passes: s.passes(&demand),
+            })
+        })
+        .collect();
     Ok(Analysis {
         scene: scene.name.clone(),
         width: opts.width,
@@ -252,6 +255,7 @@ pub fn analyze(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
         painter_object: describe(c.object, scene, &prep, "object"),
         painter_triangle: describe(c.triangle, scene, &prep, "triangle"),
         costs,
+        demand,
     })
 }
 
@@ -266,8 +270,20 @@ pub fn has_translucent(scene: &Scene) -> bool {
     })
 }
 
+/// The plan of an `auto` render: the analysis (on the CPU rasterizer: it
+/// shades nothing) and the choice by `backend`'s cost model.
+pub fn plan(scene: &Scene, opts: &RenderOptions, backend: &dyn BackEnd) -> Result<AutoChoice> {
+    if !has_translucent(scene) {
+        return Ok(AutoChoice {
+            chosen: Strategy::ZBuffer,
+            explain: "the scene has no translucent primitive: a plain z-buffer pass, no compositing storage".into(),
+        });
+    }
+    Ok(choose(&analyze(scene, opts)?, backend))
+}
+
 /// The strategy `auto` runs for an analysed view on `backend`, and why.
-pub fn choose(a: &Analysis, backend: Backend) -> AutoChoice {
+pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
     if a.fragments == 0 {
         let why = if a.primitives.blended == 0 {
             "the scene has no translucent primitive"
@@ -279,39 +295,79 @@ pub fn choose(a: &Analysis, backend: Backend) -> AutoChoice {
             explain: format!("{why}: a plain z-buffer pass, no compositing storage"),
         };
     }
-    if a.painter_object.exact {
-        return AutoChoice {
-            chosen: Strategy::PainterObject,
-            explain: format!(
-                "painter's object order is exact here ({})",
-                a.painter_object.reason
-            ),
-        };
-    }
-    if a.painter_triangle.exact {
-        return AutoChoice {
-            chosen: Strategy::PainterTriangle,
-            explain: format!(
-                "painter's triangle order is exact here ({}); object order is not: {}",
-                a.painter_triangle.reason, a.painter_object.reason
-            ),
-        };
-    }
     let k = a.depth_complexity.max;
-    let limit = if backend == Backend::Gpu {
-        GPU_PEEL_MAX_LAYERS
-    } else {
-        CPU_PEEL_MAX_LAYERS
-    };
-    if k <= limit {
-        AutoChoice {
-            chosen: Strategy::Peel { max_layers: Some(k) },
-            explain: format!("no painter's order is exact ({}); depth complexity {k} <= {limit}: {k} peeling passes cost less than the A-buffer on {}", a.painter_triangle.reason, backend.name()),
-        }
-    } else {
-        AutoChoice {
+    let d = &a.demand;
+    let mut exact: Vec<(Strategy, f64)> = TABLE
+        .iter()
+        .filter_map(|e| {
+            let s = match e.knob {
+                Some(knob) => knob(k),
+                None => e.name.parse().ok()?,
+            };
+            let ok = s != Strategy::Auto
+                && !matches!(backend.support(&s), crate::strategy::Support::Missing { .. })
+                && s.exact_for(k, a.painter_object.exact, a.painter_triangle.exact);
+            ok.then(|| (s, backend.cost(&s, d)))
+        })
+        .collect();
+    // Cheapest first; on a tie a strategy with a budget before the
+    // unconditional one (peeling exactly k layers before the A-buffer).
+    exact.sort_by(|x, y| {
+        x.1.total_cmp(&y.1)
+            .then(is_fallback(&x.0).cmp(&is_fallback(&y.0)))
+    });
+    let Some(&(chosen, cost)) = exact.first() else {
+        return AutoChoice {
             chosen: Strategy::ABuffer,
-            explain: format!("no painter's order is exact ({}); depth complexity {k} > {limit}: the A-buffer costs less than {k} peeling passes on {}", a.painter_triangle.reason, backend.name()),
+            explain: "no strategy is exact here by the table: the A-buffer".into(),
+        };
+    };
+    let on = backend.kind().name();
+    let explain = match chosen {
+        Strategy::PainterObject => format!(
+            "painter's object order is exact here ({})",
+            a.painter_object.reason
+        ),
+        Strategy::PainterTriangle => format!(
+            "painter's triangle order is exact here ({}); object order is not: {}",
+            a.painter_triangle.reason, a.painter_object.reason
+        ),
+        _ => {
+            let others: Vec<String> = exact[1..]
+                .iter()
+                .map(|(s, c)| format!("{s} {c}"))
+                .collect();
+            format!(
+                "no painter's order is exact ({}); depth complexity {k}: {chosen} costs {cost} passes on {on}, the least of the exact strategies (others: {})",
+                a.painter_triangle.reason,
+                others.join(", ")
+            )
         }
+    };
+    AutoChoice { chosen, explain }
+}
+
+/// Whether `s` is exact without condition (the A-buffer): the fallback a
+/// strategy exact for this view beats on a tie.
+fn is_fallback(s: &Strategy) -> bool {
+    matches!(s.entry().exact, ExactWhen::Always)
+}
+
+/// The cost model both back ends share the form of: a strategy costs its
+/// rasterization passes, except the A-buffer, which costs
+/// `peel_max_layers + 1` (two passes plus its sort and resolve), so that
+/// peeling wins up to `peel_max_layers` layers.
+pub fn pass_cost(strategy: &Strategy, demand: &Demand, peel_max_layers: u32) -> f64 {
+    match strategy {
+        Strategy::ABuffer => f64::from(peel_max_layers + 1),
+        s => f64::from(s.passes(demand)),
+    }
+}
+
+/// The cost `peel_max_layers` of `backend`'s model (for reports).
+pub fn peel_max_layers(backend: Backend) -> u32 {
+    match backend {
+        Backend::Gpu => GPU_PEEL_MAX_LAYERS,
+        _ => CPU_PEEL_MAX_LAYERS,
     }
 }

@@ -1,0 +1,132 @@
+//! The render driver: one path from a scene and options to a [`Frame`],
+//! over any back end.
+//!
+//! Every render goes through [`render_on`]:
+//! 1. validate the options and the scene;
+//! 2. let the back end refuse what it cannot do at all ([`BackEnd::check`]:
+//!    a size past its largest texture, a strategy it lacks, as
+//!    `Err(Unsupported)`, see `strategy::Support`);
+//! 3. refuse triangles f32 cannot place on screen (`vertex::clip`), on
+//!    every back end, so that no triangle is dropped silently;
+//! 4. let the back end get ready outside the frame's wall time
+//!    ([`BackEnd::prepare`]: the GPU compiles the scene's shader variant);
+//! 5. plan: `auto` becomes a concrete strategy ([`analysis::plan`], by the
+//!    back end's [`BackEnd::cost`]);
+//! 6. draw ([`BackEnd::draw`]);
+//! 7. refuse what must be refused after drawing (`zbuffer` with
+//!    translucent fragments in view), and build the frame with its timing.
+//!
+//! A back end implements only drawing and its cost model. The choice of
+//! back end (`Backend::Auto`) happens in `crate::render`, before any of
+//! this: a back end never falls back to another mid-frame.
+
+pub mod analysis;
+
+use crate::error::{Error, Result};
+use crate::frame::{Frame, RenderStats, Timing};
+use crate::options::{Backend, RenderOptions};
+use crate::scene::Scene;
+use crate::strategy::{Demand, Strategy, Support};
+use std::time::Instant;
+
+/// What a back end's draw returns.
+pub struct Drawn {
+    /// Final premultiplied RGBA, row-major.
+    pub pixels: Vec<[f32; 4]>,
+    /// Work counters.
+    pub stats: RenderStats,
+    /// GPU time from timestamp queries, where the back end has them.
+    pub gpu_ms: Option<f64>,
+}
+
+/// A back end: drawing and a cost model, nothing else.
+pub trait BackEnd {
+    /// Which back end this is.
+    fn kind(&self) -> Backend;
+
+    /// Whether it has `strategy` (default: the strategy table's column).
+    fn support(&self, strategy: &Strategy) -> Support {
+        let e = strategy.entry();
+        match self.kind() {
+            Backend::Gpu => e.gpu,
+            _ => e.cpu,
+        }
+    }
+
+    /// `Err` for what this back end cannot render at all with `opts`
+    /// (device limits, missing device features), before anything is drawn.
+    fn check(&self, _scene: &Scene, _opts: &RenderOptions) -> Result<()> {
+        Ok(())
+    }
+
+    /// One-time work for `scene` kept out of the frame's wall time.
+    fn prepare(&self, _scene: &Scene) -> Result<()> {
+        Ok(())
+    }
+
+    /// The relative cost of `strategy` for a view's `demand`, in units of
+    /// one rasterization pass over the translucent geometry: what `auto`
+    /// compares among the exact strategies.
+    fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64;
+
+    /// Draws `opts.strategy`, never `Auto` (the driver resolves it first).
+    fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn>;
+}
+
+/// Renders `scene` with `opts` on `backend` (`opts.backend` is not
+/// consulted): the one driver every back end and study goes through.
+pub fn render_on(backend: &dyn BackEnd, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
+    opts.validate()?;
+    scene.validate()?;
+    let name = backend.kind().name();
+    refuse_missing(backend, &opts.strategy, name)?;
+    backend.check(scene, opts)?;
+    crate::vertex::clip::check_scene_placeable(scene, opts.width, opts.height)?;
+    backend.prepare(scene)?;
+    let start = Instant::now();
+    let (strategy, auto) = match opts.strategy {
+        Strategy::Auto => {
+            let choice = analysis::plan(scene, opts, backend)?;
+            (choice.chosen, Some(choice))
+        }
+        s => (s, None),
+    };
+    if auto.is_some() {
+        refuse_missing(backend, &strategy, name)?;
+    }
+    let opts = RenderOptions {
+        strategy,
+        ..opts.clone()
+    };
+    let drawn = backend.draw(scene, &opts)?;
+    if strategy == Strategy::ZBuffer && drawn.stats.fragments > 0 {
+        return Err(Error::option(
+            "strategy",
+            format!(
+                "zbuffer cannot composite the {} translucent fragments in view: use abuffer, peel, a painter or auto",
+                drawn.stats.fragments
+            ),
+        ));
+    }
+    Ok(Frame {
+        width: opts.width,
+        height: opts.height,
+        pixels: drawn.pixels,
+        timing: Timing {
+            wall_ms: start.elapsed().as_secs_f64() * 1e3,
+            gpu_ms: drawn.gpu_ms,
+        },
+        stats: drawn.stats,
+        auto,
+    })
+}
+
+fn refuse_missing(backend: &dyn BackEnd, strategy: &Strategy, name: &'static str) -> Result<()> {
+    match backend.support(strategy) {
+        Support::Missing { why } => Err(Error::Unsupported {
+            backend: name,
+            what: format!("the {strategy} strategy ({why})"),
+        }),
+        _ => Ok(()),
+    }
+}

@@ -1,0 +1,532 @@
+//! The strategy table: every compositing strategy, in one place.
+//!
+//! A [`Strategy`] is a value the user names (`peel:4`); its [`Entry`] in
+//! [`TABLE`] says everything that is not drawing: its name and parameter
+//! syntax, how to parse and label it, whether it is exact, which back ends
+//! have it natively, emulated or not at all ([`Support`], after vello's
+//! `CpuShaderType::{Present, Skipped, Missing}`), the variants each study
+//! runs, the knob a sweep turns, and its storage formula per back end.
+//! The render driver (`pipeline`) and every study read this table; nothing
+//! else keeps a list of strategies.
+//!
+//! Adding a strategy: a variant of [`Strategy`], its arm in
+//! [`Strategy::entry_index`], one [`Entry`] in [`TABLE`], and each back
+//! end's draw code (`cpu/mod.rs` and `gpu/mod.rs` match on the variant).
+
+use crate::composite::abuffer::BYTES_PER_FRAGMENT;
+use crate::error::{Error, Result};
+
+/// A compositing strategy with its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Strategy {
+    /// Per-pixel fragment lists, sorted and composited exactly: the ground truth.
+    ABuffer,
+    /// Meshes sorted back to front by the view depth of their bounds' centre,
+    /// triangles in submission order, over-blended.
+    PainterObject,
+    /// Every translucent triangle sorted back to front by its centroid's view depth.
+    PainterTriangle,
+    /// Depth peeling, until no fragment is left (`None`) or at most K layers.
+    Peel {
+        /// Layer limit; `None` peels until done.
+        max_layers: Option<u32>,
+    },
+    /// The opaque z-buffer pass alone, no compositing storage at all. Only
+    /// for views with nothing translucent: otherwise an error, never a
+    /// silent drop of the translucent fragments.
+    ZBuffer,
+    /// Look at the scene and view first, then run the cheapest strategy that
+    /// is exact for it (see `pipeline::analysis`); the frame says which and why.
+    Auto,
+}
+
+/// Whether a back end has a strategy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Support {
+    /// Drawn by the back end's own passes.
+    Native,
+    /// Run through another mechanism that gives the same image (the frame
+    /// and `report.json` mark such runs); `how` says which.
+    Emulated {
+        /// The mechanism, in a phrase.
+        how: &'static str,
+    },
+    /// Not available: rendering it is `Err(Unsupported)`, never a fallback.
+    Missing {
+        /// Why, in a phrase.
+        why: &'static str,
+    },
+}
+
+/// When a strategy equals the ground truth (up to the rounding of its
+/// compositing order).
+#[derive(Clone, Copy, Debug)]
+pub enum ExactWhen {
+    /// For every view.
+    Always,
+    /// When its layer budget (`None`: unlimited) covers the view's depth
+    /// complexity (`peel:K`, K at least the deepest pixel's fragment count).
+    WithinBudget(fn(&Strategy) -> Option<u32>),
+    /// When its order happens to be the per-pixel depth order (painters).
+    WhenOrdered,
+    /// Only for views with nothing translucent (`zbuffer`).
+    NothingTranslucent,
+}
+
+/// What a view asks of a strategy, for the storage formulas and cost models.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Demand {
+    /// Pixels in the frame (or tile).
+    pub pixels: u64,
+    /// Screen tiles of the CPU back end covering them.
+    pub tiles: u64,
+    /// Translucent fragments in front of the opaque surfaces.
+    pub fragments: u64,
+    /// The deepest pixel's fragment count.
+    pub max_depth: u32,
+}
+
+/// Storage formulas per back end, bytes of per-frame compositing storage.
+#[derive(Clone, Copy)]
+pub struct Storage {
+    /// The CPU back end's (what `RenderStats::peak_bytes` reports).
+    pub cpu: fn(&Strategy, &Demand) -> u64,
+    /// The GPU back end's, untiled.
+    pub gpu: fn(&Strategy, &Demand) -> u64,
+}
+
+/// Everything about a strategy but its drawing.
+pub struct Entry {
+    /// Name as the CLI writes it, before any `:` parameters.
+    pub name: &'static str,
+    /// The name with its parameters, for help and errors (`peel[:K]`).
+    pub syntax: &'static str,
+    /// One line saying what it does.
+    pub summary: &'static str,
+    /// When it is exact.
+    pub exact: ExactWhen,
+    /// On the CPU back end.
+    pub cpu: Support,
+    /// On the GPU back end.
+    pub gpu: Support,
+    /// Parses what follows `name:` (`None`: the bare name).
+    pub parse: fn(Option<&str>) -> Result<Strategy>,
+    /// The parameters as the CLI writes them after `name:` (`None`: none).
+    pub params: fn(&Strategy) -> Option<String>,
+    /// Variants `oit compare` runs by default.
+    pub compare: &'static [Strategy],
+    /// Variants a check that every strategy works runs (fuzz target, its
+    /// regressions, the GPU agreement tests).
+    pub checks: &'static [Strategy],
+    /// Variants `oit sweep` runs besides its knob's.
+    pub sweep: &'static [Strategy],
+    /// The knob a sweep turns (K to the variant), for K from
+    /// `knob_values(depth complexity)`.
+    pub knob: Option<fn(u32) -> Strategy>,
+    /// Variants the scaling study times.
+    pub scale: &'static [Strategy],
+    /// Variants the stability suite runs.
+    pub stability: &'static [Strategy],
+    /// Compositing storage.
+    pub storage: Storage,
+    /// Rasterization passes over the translucent geometry.
+    pub passes: fn(&Strategy, &Demand) -> u32,
+}
+
+const NO_PARAMS: fn(&Strategy) -> Option<String> = |_| None;
+
+fn bare(s: Strategy) -> impl Fn(Option<&str>) -> Result<Strategy> {
+    move |p| match p {
+        None => Ok(s),
+        Some(p) => Err(Error::option(
+            "strategy",
+            format!("{s} takes no parameters (got ':{p}')"),
+        )),
+    }
+}
+
+fn per_pixel(bytes: u64) -> impl Fn(&Demand) -> u64 {
+    move |d| d.pixels * bytes
+}
+
+/// The table, in the order studies and reports list strategies.
+pub static TABLE: [Entry; 6] = [
+    Entry {
+        name: "abuffer",
+        syntax: "abuffer",
+        summary: "per-pixel fragment lists sorted by (depth, primitive id): the ground truth",
+        exact: ExactWhen::Always,
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| bare(Strategy::ABuffer)(p),
+        params: NO_PARAMS,
+        compare: &[Strategy::ABuffer],
+        checks: &[Strategy::ABuffer],
+        sweep: &[Strategy::ABuffer],
+        knob: None,
+        scale: &[Strategy::ABuffer],
+        stability: &[Strategy::ABuffer],
+        storage: Storage {
+            // 8-byte keys, one offset per pixel and one end offset per tile
+            // (`cpu/abuffer.rs` allocates exactly this).
+            cpu: |_, d| d.fragments * BYTES_PER_FRAGMENT + (d.pixels + d.tiles) * 4,
+            // Keys, and per pixel the 56 bytes of `gpu::abuffer::BYTES_PER_PIXEL`
+            // (count, offset, cursor, colour, transmittance, key, flag).
+            gpu: |_, d| d.fragments * BYTES_PER_FRAGMENT + d.pixels * 56,
+        },
+        passes: |_, _| 2,
+    },
+    Entry {
+        name: "painter-object",
+        syntax: "painter-object",
+        summary: "meshes sorted back to front by their bounds' centre, over-blended",
+        exact: ExactWhen::WhenOrdered,
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| bare(Strategy::PainterObject)(p),
+        params: NO_PARAMS,
+        compare: &[Strategy::PainterObject],
+        checks: &[Strategy::PainterObject],
+        sweep: &[Strategy::PainterObject],
+        knob: None,
+        scale: &[],
+        stability: &[Strategy::PainterObject],
+        storage: PAINTER_STORAGE,
+        passes: |_, _| 1,
+    },
+    Entry {
+        name: "painter-triangle",
+        syntax: "painter-triangle",
+        summary: "every translucent triangle sorted back to front by its centroid, over-blended",
+        exact: ExactWhen::WhenOrdered,
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| bare(Strategy::PainterTriangle)(p),
+        params: NO_PARAMS,
+        compare: &[Strategy::PainterTriangle],
+        checks: &[Strategy::PainterTriangle],
+        sweep: &[Strategy::PainterTriangle],
+        knob: None,
+        scale: &[Strategy::PainterTriangle],
+        stability: &[Strategy::PainterTriangle],
+        storage: PAINTER_STORAGE,
+        passes: |_, _| 1,
+    },
+    Entry {
+        name: "peel",
+        syntax: "peel[:K]",
+        summary: "depth peeling, one layer per pass, until done or K layers",
+        exact: ExactWhen::WithinBudget(|s| match s {
+            Strategy::Peel { max_layers } => *max_layers,
+            _ => None,
+        }),
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| match p {
+            None => Ok(Strategy::Peel { max_layers: None }),
+            Some(k) => Ok(Strategy::Peel {
+                max_layers: Some(positive("peel:K", k)?),
+            }),
+        },
+        params: |s| match s {
+            Strategy::Peel { max_layers: Some(k) } => Some(k.to_string()),
+            _ => None,
+        },
+        compare: &[
+            Strategy::Peel { max_layers: None },
+            Strategy::Peel { max_layers: Some(1) },
+            Strategy::Peel { max_layers: Some(2) },
+            Strategy::Peel { max_layers: Some(4) },
+        ],
+        checks: &[
+            Strategy::Peel { max_layers: None },
+            Strategy::Peel { max_layers: Some(2) },
+        ],
+        sweep: &[Strategy::Peel { max_layers: None }],
+        knob: Some(|k| Strategy::Peel { max_layers: Some(k) }),
+        scale: &[Strategy::Peel { max_layers: None }],
+        stability: &[Strategy::Peel { max_layers: None }],
+        storage: Storage {
+            // Per pixel: the previous layer's key (8 bytes) and the nearest
+            // candidate's (8) (`cpu/peel.rs`).
+            cpu: |_, d| per_pixel(16)(d),
+            // Bound and nearest keys (16) and the f32 accumulator with its
+            // transmittance (32) (`gpu/peel.rs`).
+            gpu: |_, d| per_pixel(48)(d),
+        },
+        passes: |s, d| match s {
+            Strategy::Peel { max_layers: Some(k) } => (*k).min(d.max_depth) + 1,
+            _ => d.max_depth + 1,
+        },
+    },
+    Entry {
+        name: "zbuffer",
+        syntax: "zbuffer",
+        summary: "the opaque pass alone; refused when anything translucent is in view",
+        exact: ExactWhen::NothingTranslucent,
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| bare(Strategy::ZBuffer)(p),
+        params: NO_PARAMS,
+        compare: &[],
+        checks: &[Strategy::ZBuffer],
+        sweep: &[],
+        knob: None,
+        scale: &[],
+        stability: &[],
+        storage: Storage {
+            cpu: |_, _| 0,
+            gpu: |_, _| 0,
+        },
+        passes: |_, _| 0,
+    },
+    Entry {
+        name: "auto",
+        syntax: "auto",
+        summary: "the cheapest strategy exact for the view, by the back end's cost model",
+        exact: ExactWhen::Always,
+        cpu: Support::Native,
+        gpu: Support::Native,
+        parse: |p| bare(Strategy::Auto)(p),
+        params: NO_PARAMS,
+        compare: &[],
+        checks: &[Strategy::Auto],
+        sweep: &[Strategy::Auto],
+        knob: None,
+        scale: &[Strategy::Auto],
+        stability: &[Strategy::Auto],
+        // What it runs decides; the analysis reports the chosen strategy's.
+        storage: Storage {
+            cpu: |_, _| 0,
+            gpu: |_, _| 0,
+        },
+        passes: |_, _| 0,
+    },
+];
+
+/// Both painters keep per-channel transmittance beside the colour target:
+/// 12 bytes per pixel on the CPU (`cpu/painter.rs`); on the GPU an RGBA32F
+/// colour and an RGBA32F transmittance target, 32.
+const PAINTER_STORAGE: Storage = Storage {
+    cpu: |_, d| d.pixels * 12,
+    gpu: |_, d| d.pixels * 32,
+};
+
+fn positive(what: &str, s: &str) -> Result<u32> {
+    match s.parse::<u32>() {
+        Ok(0) => Err(Error::option("strategy", format!("{what} needs K >= 1"))),
+        Ok(k) => Ok(k),
+        Err(_) => Err(Error::option(
+            "strategy",
+            format!("{what}: '{s}' is not a whole number"),
+        )),
+    }
+}
+
+/// The lists of an entry that are flattened into arrays at compile time.
+#[derive(Clone, Copy)]
+enum List {
+    Compare,
+    Checks,
+}
+
+const fn list(e: &Entry, which: List) -> &'static [Strategy] {
+    match which {
+        List::Compare => e.compare,
+        List::Checks => e.checks,
+    }
+}
+
+/// Sums the lengths of one list of every entry (a const fn, so that the
+/// flattened lists below are arrays).
+const fn total(which: List) -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    while i < TABLE.len() {
+        n += list(&TABLE[i], which).len();
+        i += 1;
+    }
+    n
+}
+
+const fn flatten<const N: usize>(which: List) -> [Strategy; N] {
+    let mut out = [Strategy::ABuffer; N];
+    let (mut i, mut n) = (0, 0);
+    while i < TABLE.len() {
+        let l = list(&TABLE[i], which);
+        let mut j = 0;
+        while j < l.len() {
+            out[n] = l[j];
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+const COMPARE_LEN: usize = total(List::Compare);
+const CHECKS_LEN: usize = total(List::Checks);
+
+impl Strategy {
+    /// The strategies and knobs `oit compare` runs by default (every
+    /// entry's `compare` list, in table order).
+    pub const DEFAULT_SET: [Strategy; COMPARE_LEN] = flatten(List::Compare);
+
+    /// One strategy of each kind, with capped variants where a knob exists
+    /// (`peel:2`): what a check that every strategy works runs (the fuzz
+    /// target, its regressions, the GPU agreement tests).
+    pub const EVERY_KIND: [Strategy; CHECKS_LEN] = flatten(List::Checks);
+
+    /// The index of this strategy's entry in [`TABLE`].
+    pub const fn entry_index(&self) -> usize {
+        match self {
+            Strategy::ABuffer => 0,
+            Strategy::PainterObject => 1,
+            Strategy::PainterTriangle => 2,
+            Strategy::Peel { .. } => 3,
+            Strategy::ZBuffer => 4,
+            Strategy::Auto => 5,
+        }
+    }
+
+    /// This strategy's entry in the table.
+    pub fn entry(&self) -> &'static Entry {
+        &TABLE[self.entry_index()]
+    }
+
+    /// Name as the CLI writes it (`peel:4`).
+    pub fn label(&self) -> String {
+        let e = self.entry();
+        match (e.params)(self) {
+            Some(p) => format!("{}:{p}", e.name),
+            None => e.name.to_string(),
+        }
+    }
+
+    /// Whether it is exact for every view (the A-buffer, `auto`, peeling
+    /// without a cap).
+    pub fn always_exact(&self) -> bool {
+        match self.entry().exact {
+            ExactWhen::Always => true,
+            ExactWhen::WithinBudget(budget) => budget(self).is_none(),
+            _ => false,
+        }
+    }
+
+    /// Whether it is exact for a view whose deepest pixel has `max_depth`
+    /// translucent fragments and whose painter's orders are exact as given
+    /// (`pipeline::analysis` checks them per pixel).
+    pub fn exact_for(&self, max_depth: u32, object_order_exact: bool, triangle_order_exact: bool) -> bool {
+        match self.entry().exact {
+            ExactWhen::Always => true,
+            ExactWhen::WithinBudget(budget) => budget(self).is_none_or(|k| k >= max_depth),
+            ExactWhen::WhenOrdered => match self {
+                Strategy::PainterObject => object_order_exact,
+                _ => triangle_order_exact,
+            },
+            ExactWhen::NothingTranslucent => max_depth == 0,
+        }
+    }
+
+    /// The strategies of a sweep for a view of depth complexity `max`:
+    /// every entry's `sweep` list, then its knob at every value of
+    /// [`knob_values`], in table order.
+    pub fn sweep_set(max: u32) -> Vec<Strategy> {
+        let knobs = knob_values(max);
+        TABLE
+            .iter()
+            .flat_map(|e| {
+                let turned = e.knob.map(|f| knobs.iter().map(|&k| f(k)).collect::<Vec<_>>());
+                e.sweep.iter().copied().chain(turned.unwrap_or_default())
+            })
+            .collect()
+    }
+
+    /// The strategies the scaling study times.
+    pub fn scale_set() -> Vec<Strategy> {
+        TABLE.iter().flat_map(|e| e.scale.iter().copied()).collect()
+    }
+
+    /// The strategies the stability suite runs.
+    pub fn stability_set() -> Vec<Strategy> {
+        TABLE
+            .iter()
+            .flat_map(|e| e.stability.iter().copied())
+            .collect()
+    }
+
+    /// Compositing storage on the CPU for `demand`, bytes.
+    pub fn cpu_bytes(&self, demand: &Demand) -> u64 {
+        (self.entry().storage.cpu)(self, demand)
+    }
+
+    /// Compositing storage on the GPU for `demand` (untiled), bytes.
+    pub fn gpu_bytes(&self, demand: &Demand) -> u64 {
+        (self.entry().storage.gpu)(self, demand)
+    }
+
+    /// Rasterization passes over the translucent geometry for `demand`.
+    pub fn passes(&self, demand: &Demand) -> u32 {
+        (self.entry().passes)(self, demand)
+    }
+}
+
+/// The values a sweep gives a knob for a view of depth complexity `max`:
+/// 1, 2, 3, then 4, 6, 8, 12, ... (powers of two and the midpoints between
+/// them), up to and always including `max`.
+pub fn knob_values(max: u32) -> Vec<u32> {
+    let mut k: Vec<u32> = vec![1, 2, 3];
+    let mut p = 4u64;
+    while p <= u64::from(max) {
+        k.push(p as u32);
+        k.push((p + p / 2).min(u64::from(u32::MAX)) as u32);
+        p *= 2;
+    }
+    k.retain(|&v| v <= max);
+    if max > 0 && k.last() != Some(&max) {
+        k.push(max);
+    }
+    k
+}
+
+/// Every name with its parameters, comma separated (for errors and help).
+pub fn known_names() -> String {
+    TABLE
+        .iter()
+        .map(|e| e.syntax)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl std::fmt::Display for Strategy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.label())
+    }
+}
+
+impl serde::Serialize for Strategy {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.label())
+    }
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        let (name, params) = match s.split_once(':') {
+            Some((n, p)) => (n, Some(p)),
+            None => (s, None),
+        };
+        let entry = TABLE
+            .iter()
+            .find(|e| e.name == name)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "strategy",
+                name: s.into(),
+                known: known_names(),
+            })?;
+        (entry.parse)(params)
+    }
+}
