@@ -230,21 +230,33 @@ pub static TABLE: [Entry; 6] = [
             }),
         },
         params: |s| match s {
-            Strategy::Peel { max_layers: Some(k) } => Some(k.to_string()),
+            Strategy::Peel {
+                max_layers: Some(k),
+            } => Some(k.to_string()),
             _ => None,
         },
         compare: &[
             Strategy::Peel { max_layers: None },
-            Strategy::Peel { max_layers: Some(1) },
-            Strategy::Peel { max_layers: Some(2) },
-            Strategy::Peel { max_layers: Some(4) },
+            Strategy::Peel {
+                max_layers: Some(1),
+            },
+            Strategy::Peel {
+                max_layers: Some(2),
+            },
+            Strategy::Peel {
+                max_layers: Some(4),
+            },
         ],
         checks: &[
             Strategy::Peel { max_layers: None },
-            Strategy::Peel { max_layers: Some(2) },
+            Strategy::Peel {
+                max_layers: Some(2),
+            },
         ],
         sweep: &[Strategy::Peel { max_layers: None }],
-        knob: Some(|k| Strategy::Peel { max_layers: Some(k) }),
+        knob: Some(|k| Strategy::Peel {
+            max_layers: Some(k),
+        }),
         scale: &[Strategy::Peel { max_layers: None }],
         stability: &[Strategy::Peel { max_layers: None }],
         storage: Storage {
@@ -256,7 +268,9 @@ pub static TABLE: [Entry; 6] = [
             gpu: |_, d| per_pixel(48)(d),
         },
         passes: |s, d| match s {
-            Strategy::Peel { max_layers: Some(k) } => (*k).min(d.max_depth) + 1,
+            Strategy::Peel {
+                max_layers: Some(k),
+            } => (*k).min(d.max_depth) + 1,
             _ => d.max_depth + 1,
         },
     },
@@ -418,7 +432,12 @@ impl Strategy {
     /// Whether it is exact for a view whose deepest pixel has `max_depth`
     /// translucent fragments and whose painter's orders are exact as given
     /// (`pipeline::analysis` checks them per pixel).
-    pub fn exact_for(&self, max_depth: u32, object_order_exact: bool, triangle_order_exact: bool) -> bool {
+    pub fn exact_for(
+        &self,
+        max_depth: u32,
+        object_order_exact: bool,
+        triangle_order_exact: bool,
+    ) -> bool {
         match self.entry().exact {
             ExactWhen::Always => true,
             ExactWhen::WithinBudget(budget) => budget(self).is_none_or(|k| k >= max_depth),
@@ -438,7 +457,9 @@ impl Strategy {
         TABLE
             .iter()
             .flat_map(|e| {
-                let turned = e.knob.map(|f| knobs.iter().map(|&k| f(k)).collect::<Vec<_>>());
+                let turned = e
+                    .knob
+                    .map(|f| knobs.iter().map(|&k| f(k)).collect::<Vec<_>>());
                 e.sweep.iter().copied().chain(turned.unwrap_or_default())
             })
             .collect()
@@ -528,5 +549,119 @@ impl std::str::FromStr for Strategy {
                 known: known_names(),
             })?;
         (entry.parse)(params)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn every_listed() -> Vec<Strategy> {
+        TABLE
+            .iter()
+            .flat_map(|e| {
+                [e.compare, e.checks, e.sweep, e.scale, e.stability]
+                    .into_iter()
+                    .flatten()
+                    .copied()
+                    .chain(e.knob.map(|f| f(7)))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_listed_variant_belongs_to_its_entry_and_round_trips_through_its_label() {
+        for (i, e) in TABLE.iter().enumerate() {
+            let lists = [e.compare, e.checks, e.sweep, e.scale, e.stability];
+            for s in lists
+                .into_iter()
+                .flatten()
+                .chain(e.knob.map(|f| f(7)).as_ref())
+            {
+                assert_eq!(s.entry_index(), i, "{s} is listed under {}", e.name);
+                assert_eq!(s.label().split(':').next(), Some(e.name));
+            }
+        }
+        for s in every_listed() {
+            assert_eq!(s.label().parse::<Strategy>().unwrap(), s, "{s}");
+        }
+    }
+
+    #[test]
+    fn names_are_unique_and_parse_to_their_entry() {
+        for (i, e) in TABLE.iter().enumerate() {
+            assert_eq!(TABLE.iter().filter(|o| o.name == e.name).count(), 1);
+            assert!(e.syntax.starts_with(e.name));
+            assert_eq!(e.name.parse::<Strategy>().unwrap().entry_index(), i);
+        }
+    }
+
+    #[test]
+    fn the_default_and_every_kind_sets_are_the_tables_lists_in_order() {
+        let labels = |v: &[Strategy]| v.iter().map(|s| s.label()).collect::<Vec<_>>().join(" ");
+        // The pre-table hand-kept lists, kept as the expected value.
+        assert_eq!(
+            labels(&Strategy::DEFAULT_SET),
+            "abuffer painter-object painter-triangle peel peel:1 peel:2 peel:4"
+        );
+        assert_eq!(
+            labels(&Strategy::EVERY_KIND),
+            "abuffer painter-object painter-triangle peel peel:2 zbuffer auto"
+        );
+        assert_eq!(
+            labels(&Strategy::sweep_set(6)),
+            "abuffer painter-object painter-triangle peel peel:1 peel:2 peel:3 peel:4 peel:6 auto"
+        );
+    }
+
+    #[test]
+    fn bad_names_and_parameters_are_errors_naming_them() {
+        let err = |s: &str| s.parse::<Strategy>().unwrap_err().to_string();
+        assert!(err("wboit").contains("peel[:K]"), "{}", err("wboit"));
+        assert!(err("peel:0").contains("K >= 1"));
+        assert!(err("peel:x").contains("'x'"));
+        assert!(err("peel:").contains("''"));
+        assert!(err("abuffer:2").contains("takes no parameters"));
+    }
+
+    #[test]
+    fn knob_values_reach_the_depth_complexity() {
+        assert_eq!(knob_values(0), Vec::<u32>::new());
+        assert_eq!(knob_values(1), [1]);
+        assert_eq!(knob_values(5), [1, 2, 3, 4, 5]);
+        assert_eq!(knob_values(20), [1, 2, 3, 4, 6, 8, 12, 16, 20]);
+    }
+
+    #[test]
+    fn storage_formulas_scale_with_what_they_store() {
+        let d = Demand {
+            pixels: 100,
+            tiles: 2,
+            fragments: 1000,
+            max_depth: 10,
+        };
+        assert_eq!(Strategy::ABuffer.cpu_bytes(&d), 1000 * 8 + 102 * 4);
+        assert_eq!(
+            Strategy::Peel {
+                max_layers: Some(3)
+            }
+            .passes(&d),
+            4
+        );
+        assert_eq!(Strategy::Peel { max_layers: None }.passes(&d), 11);
+        assert_eq!(Strategy::PainterObject.cpu_bytes(&d), 1200);
+        assert_eq!(Strategy::ZBuffer.cpu_bytes(&d), 0);
+    }
+
+    #[test]
+    fn exactness_follows_the_budget() {
+        let peel = |k| Strategy::Peel { max_layers: k };
+        assert!(peel(None).always_exact() && Strategy::ABuffer.always_exact());
+        assert!(!peel(Some(4)).always_exact());
+        assert!(peel(Some(4)).exact_for(4, false, false));
+        assert!(!peel(Some(4)).exact_for(5, false, false));
+        assert!(Strategy::PainterObject.exact_for(9, true, false));
+        assert!(!Strategy::PainterTriangle.exact_for(9, true, false));
+        assert!(!Strategy::ZBuffer.exact_for(1, true, true));
     }
 }

@@ -14,8 +14,8 @@ use super::shade::{shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve, finish};
-use crate::strategy::{Demand, Strategy};
 use crate::error::{Error, Result};
+use crate::strategy::{Demand, Strategy};
 
 /// Resolves one tile.
 pub fn abuffer_tile(

@@ -264,6 +264,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_strategy_tables_storage_formula_is_this_files() {
+        // Untiled, unchunked: every fragment's key and the per-pixel buffers.
+        let d = crate::strategy::Demand {
+            pixels: 640,
+            fragments: 5000,
+            ..Default::default()
+        };
+        assert_eq!(
+            crate::Strategy::ABuffer.gpu_bytes(&d),
+            d.fragments * BYTES_PER_FRAGMENT + d.pixels * BYTES_PER_PIXEL
+        );
+    }
+
+    #[test]
     fn resolve_chunk_matches_the_shader() {
         let wgsl = include_str!("shaders/abuffer.wgsl");
         assert!(wgsl.contains(&format!("const RESOLVE_CHUNK: u32 = {RESOLVE_CHUNK}u;")));

@@ -20,6 +20,7 @@ use super::opaque::{color_target, draw_pass_into, OpaqueTargets};
 use super::{FrameCtx, Group1};
 use crate::error::Result;
 use crate::frame::RenderStats;
+use crate::strategy::{Demand, Strategy};
 
 /// Draws the painter's order into `view` with over blending.
 fn blend_pass(
@@ -120,7 +121,10 @@ pub fn run(ctx: &FrameCtx, opaque: &OpaqueTargets) -> Result<(Vec<[f32; 4]>, Ren
     let c = ctx.r.read_u32(&counters, counter::COUNT)?;
     let stats = RenderStats {
         fragments: c[counter::FRAGMENTS] as u64,
-        peak_bytes: n * 32,
+        peak_bytes: Strategy::PainterTriangle.gpu_bytes(&Demand {
+            pixels: n,
+            ..Demand::default()
+        }),
         ..Default::default()
     };
     Ok((pixels, stats))

@@ -15,6 +15,7 @@ use super::opaque::{draw_pass, OpaqueTargets};
 use super::{FrameCtx, Group1};
 use crate::error::Result;
 use crate::frame::RenderStats;
+use crate::strategy::{Demand, Strategy};
 
 fn dispatch(
     ctx: &FrameCtx,
@@ -121,7 +122,10 @@ pub fn run(
     let pixels = ctx.r.read_pixels(&out, n as usize)?;
     let stats = RenderStats {
         fragments: fragments + left_out,
-        peak_bytes: n * 48,
+        peak_bytes: Strategy::Peel { max_layers: None }.gpu_bytes(&Demand {
+            pixels: n,
+            ..Demand::default()
+        }),
         layers,
         left_out,
         ..Default::default()

@@ -305,7 +305,10 @@ pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
                 None => e.name.parse().ok()?,
             };
             let ok = s != Strategy::Auto
-                && !matches!(backend.support(&s), crate::strategy::Support::Missing { .. })
+                && !matches!(
+                    backend.support(&s),
+                    crate::strategy::Support::Missing { .. }
+                )
                 && s.exact_for(k, a.painter_object.exact, a.painter_triangle.exact);
             ok.then(|| (s, backend.cost(&s, d)))
         })
@@ -333,10 +336,7 @@ pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
             a.painter_triangle.reason, a.painter_object.reason
         ),
         _ => {
-            let others: Vec<String> = exact[1..]
-                .iter()
-                .map(|(s, c)| format!("{s} {c}"))
-                .collect();
+            let others: Vec<String> = exact[1..].iter().map(|(s, c)| format!("{s} {c}")).collect();
             format!(
                 "no painter's order is exact ({}); depth complexity {k}: {chosen} costs {cost} passes on {on}, the least of the exact strategies (others: {})",
                 a.painter_triangle.reason,

@@ -130,3 +130,112 @@ fn refuse_missing(backend: &dyn BackEnd, strategy: &Strategy, name: &'static str
         _ => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::presets;
+    use std::cell::RefCell;
+
+    /// A back end that draws nothing and records what it was asked.
+    struct Probe {
+        missing: Option<Strategy>,
+        fragments: u64,
+        drawn: RefCell<Vec<Strategy>>,
+    }
+
+    impl BackEnd for Probe {
+        fn kind(&self) -> Backend {
+            Backend::Cpu
+        }
+        fn support(&self, s: &Strategy) -> Support {
+            if Some(*s) == self.missing {
+                Support::Missing {
+                    why: "not in this probe",
+                }
+            } else {
+                Support::Native
+            }
+        }
+        fn cost(&self, s: &Strategy, d: &Demand) -> f64 {
+            analysis::pass_cost(s, d, analysis::CPU_PEEL_MAX_LAYERS)
+        }
+        fn draw(&self, _: &Scene, opts: &RenderOptions) -> Result<Drawn> {
+            self.drawn.borrow_mut().push(opts.strategy);
+            Ok(Drawn {
+                pixels: vec![[0.0; 4]; (opts.width * opts.height) as usize],
+                stats: RenderStats {
+                    fragments: self.fragments,
+                    ..Default::default()
+                },
+                gpu_ms: None,
+            })
+        }
+    }
+
+    fn probe(missing: Option<Strategy>, fragments: u64) -> Probe {
+        Probe {
+            missing,
+            fragments,
+            drawn: RefCell::new(Vec::new()),
+        }
+    }
+
+    fn opts(strategy: Strategy) -> RenderOptions {
+        RenderOptions {
+            strategy,
+            width: 32,
+            height: 32,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_missing_strategy_is_unsupported_and_never_drawn() {
+        let scene = presets::build("stack").unwrap();
+        let p = probe(Some(Strategy::ABuffer), 1);
+        let e = render_on(&p, &scene, &opts(Strategy::ABuffer)).unwrap_err();
+        assert!(matches!(e, Error::Unsupported { .. }), "{e}");
+        assert!(e.to_string().contains("abuffer"), "{e}");
+        assert!(p.drawn.borrow().is_empty());
+    }
+
+    #[test]
+    fn auto_is_planned_before_drawing_and_the_frame_says_why() {
+        // The stack's quads face the camera at distinct depths: a painter's
+        // order is exact, so auto draws painter-object.
+        let scene = presets::build("stack").unwrap();
+        let p = probe(None, 1);
+        let f = render_on(&p, &scene, &opts(Strategy::Auto)).unwrap();
+        assert_eq!(*p.drawn.borrow(), [Strategy::PainterObject]);
+        assert_eq!(f.auto.unwrap().chosen, Strategy::PainterObject);
+    }
+
+    #[test]
+    fn auto_skips_what_the_back_end_lacks() {
+        let scene = presets::build("stack").unwrap();
+        let p = probe(Some(Strategy::PainterObject), 1);
+        render_on(&p, &scene, &opts(Strategy::Auto)).unwrap();
+        assert_eq!(*p.drawn.borrow(), [Strategy::PainterTriangle]);
+    }
+
+    #[test]
+    fn zbuffer_with_translucent_fragments_is_refused_with_their_count() {
+        let scene = presets::build("stack").unwrap();
+        let e = render_on(&probe(None, 17), &scene, &opts(Strategy::ZBuffer)).unwrap_err();
+        assert!(e.to_string().contains("17 translucent fragments"), "{e}");
+        assert!(render_on(&probe(None, 0), &scene, &opts(Strategy::ZBuffer)).is_ok());
+    }
+
+    #[test]
+    fn bad_options_are_refused_before_the_back_end_is_asked() {
+        let scene = presets::build("stack").unwrap();
+        let p = probe(None, 0);
+        let o = RenderOptions {
+            width: 0,
+            ..opts(Strategy::ABuffer)
+        };
+        assert!(render_on(&p, &scene, &o).is_err());
+        assert!(p.drawn.borrow().is_empty());
+    }
+}

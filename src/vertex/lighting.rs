@@ -19,7 +19,6 @@ pub enum Lighting {
     PerFragment,
 }
 
-
 /// What lighting a triangle needs besides its own vertices.
 pub struct LightCtx<'a> {
     /// Lights in use.
