@@ -1,6 +1,7 @@
 //! A rendered frame: linear, premultiplied RGBA f32, with what it cost.
 
 use crate::error::{Error, Result};
+use crate::strategy::Strategy;
 use std::path::Path;
 
 /// How long a render took.
@@ -27,6 +28,15 @@ pub struct RenderStats {
     pub left_out: u64,
 }
 
+/// The strategy `auto` picked and why.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct AutoChoice {
+    /// The strategy run.
+    pub chosen: Strategy,
+    /// The reason, in a sentence.
+    pub explain: String,
+}
+
 /// A frame: `width * height` pixels, row-major, top row first, linear
 /// premultiplied RGBA.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,7 +52,7 @@ pub struct Frame {
     /// Work done.
     pub stats: RenderStats,
     /// For `Strategy::Auto`: what it chose and why.
-    pub auto: Option<crate::pipeline::analysis::AutoChoice>,
+    pub auto: Option<AutoChoice>,
 }
 
 /// Linear to sRGB transfer function, input clamped to [0, 1].

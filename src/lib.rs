@@ -21,6 +21,7 @@
 //! assert_eq!(frame.count_invalid(), 0);
 //! ```
 
+pub mod backend;
 pub mod compare;
 pub mod composite;
 pub mod cpu;

@@ -17,17 +17,22 @@ pub mod setup;
 pub mod shade;
 pub mod tiles;
 
+use crate::backend::{pass_cost, BackEnd, Drawn};
 use crate::composite::painter::{object_order, triangle_order};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, RenderStats};
 use crate::options::{Backend, RenderOptions, Strategy};
-use crate::pipeline::{analysis as plan, BackEnd, Drawn};
 use crate::scene::Scene;
 use crate::strategy::Demand;
 use rayon::prelude::*;
 use setup::Prepared;
 use shade::ShadeParams;
 use std::sync::{Arc, Mutex};
+
+/// The deepest view in which `auto` on the CPU peels rather than builds an
+/// A-buffer: a peel pass costs one rasterization of the translucent
+/// geometry, the A-buffer two plus its sort.
+pub const PEEL_MAX_LAYERS: u32 = 2;
 
 /// What a strategy returns for one tile.
 pub struct TileOut {
@@ -77,12 +82,6 @@ impl CpuRenderer {
             pool: shared_pool(threads)?,
         })
     }
-
-    /// Renders `scene` with `opts` through the driver (the back end field
-    /// is not consulted).
-    pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-        crate::pipeline::render_on(self, scene, opts)
-    }
 }
 
 impl BackEnd for CpuRenderer {
@@ -91,9 +90,9 @@ impl BackEnd for CpuRenderer {
     }
 
     /// A peel pass costs one rasterization of the translucent geometry; the
-    /// A-buffer two plus its sort (`pipeline::analysis::CPU_PEEL_MAX_LAYERS`).
+    /// A-buffer two plus its sort ([`PEEL_MAX_LAYERS`]).
     fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64 {
-        plan::pass_cost(strategy, demand, plan::CPU_PEEL_MAX_LAYERS)
+        pass_cost(strategy, demand, PEEL_MAX_LAYERS)
     }
 
     fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn> {

@@ -34,10 +34,10 @@ pub mod timer;
 pub mod variants;
 pub mod zbuffer;
 
+use crate::backend::{pass_cost, BackEnd, Drawn};
 use crate::error::{Error, Result};
-use crate::frame::{Frame, RenderStats};
+use crate::frame::RenderStats;
 use crate::options::{Backend, RenderOptions, Strategy};
-use crate::pipeline::{analysis as plan, BackEnd, Drawn};
 use crate::scene::Scene;
 use crate::strategy::Demand;
 use layout::{counter, TileRect};
@@ -47,6 +47,11 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use variants::ShaderFeatures;
 use wgpu::util::DeviceExt;
+
+/// The deepest view in which `auto` on the GPU peels rather than builds an
+/// A-buffer: a pass is a cheap draw, but the A-buffer needs atomics and a
+/// sorting resolve.
+pub const PEEL_MAX_LAYERS: u32 = 4;
 
 /// Largest A-buffer fragment buffer whatever the device says: 1 GiB. lavapipe
 /// reports a larger storage-binding limit, but offsets past 2 GiB came back
@@ -200,12 +205,6 @@ impl GpuRenderer {
         );
     }
 
-    /// Renders `scene` with `opts` through the driver (the back end field
-    /// is not consulted).
-    pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-        crate::pipeline::render_on(self, scene, opts)
-    }
-
     fn render_frame(
         &self,
         scene: &Scene,
@@ -328,9 +327,9 @@ impl BackEnd for GpuRenderer {
     }
 
     /// A peel pass is a cheap draw, but the A-buffer needs atomics and a
-    /// sorting resolve (`pipeline::analysis::GPU_PEEL_MAX_LAYERS`).
+    /// sorting resolve ([`PEEL_MAX_LAYERS`]).
     fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64 {
-        plan::pass_cost(strategy, demand, plan::GPU_PEEL_MAX_LAYERS)
+        pass_cost(strategy, demand, PEEL_MAX_LAYERS)
     }
 
     fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn> {

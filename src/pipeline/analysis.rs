@@ -21,24 +21,20 @@
 //!    against under). Peeling is exact with exactly the needed number of
 //!    layers. On the CPU a peel pass costs one rasterization of the
 //!    translucent geometry and the A-buffer two plus a sort, so peeling wins
-//!    only up to [`CPU_PEEL_MAX_LAYERS`] layers; on the GPU, where a pass
+//!    only up to `cpu::PEEL_MAX_LAYERS` layers; on the GPU, where a pass
 //!    is a cheap draw but the A-buffer needs atomics and a sorting resolve,
-//!    up to [`GPU_PEEL_MAX_LAYERS`].
+//!    up to `gpu::PEEL_MAX_LAYERS`. Each back end keeps its model
+//!    (`BackEnd::cost`).
 
-use super::BackEnd;
+use crate::backend::BackEnd;
 use crate::cpu::analysis::{census, Violation};
 use crate::cpu::setup::Prepared;
 use crate::error::Result;
-use crate::options::{Backend, RenderOptions};
+pub use crate::frame::AutoChoice;
+use crate::options::RenderOptions;
 use crate::scene::{AlphaMode, Scene};
 use crate::strategy::{Demand, ExactWhen, Strategy, TABLE};
 use std::collections::BTreeSet;
-
-/// The deepest view in which `auto` on the CPU peels rather than builds an
-/// A-buffer.
-pub const CPU_PEEL_MAX_LAYERS: u32 = 2;
-/// Peeling is chosen over the A-buffer on the GPU up to this many layers.
-pub const GPU_PEEL_MAX_LAYERS: u32 = 4;
 
 /// Primitive counts by alpha mode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -118,15 +114,6 @@ pub struct Analysis {
     /// The view's demand, for the storage formulas and cost models.
     #[serde(skip)]
     pub demand: Demand,
-}
-
-/// The strategy `auto` picked and why.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
-pub struct AutoChoice {
-    /// The strategy run.
-    pub chosen: Strategy,
-    /// The reason, in a sentence.
-    pub explain: String,
 }
 
 fn describe(v: Option<Violation>, scene: &Scene, prep: &Prepared, what: &str) -> Exactness {
@@ -351,23 +338,4 @@ pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
 /// strategy exact for this view beats on a tie.
 fn is_fallback(s: &Strategy) -> bool {
     matches!(s.entry().exact, ExactWhen::Always)
-}
-
-/// The cost model both back ends share the form of: a strategy costs its
-/// rasterization passes, except the A-buffer, which costs
-/// `peel_max_layers + 1` (two passes plus its sort and resolve), so that
-/// peeling wins up to `peel_max_layers` layers.
-pub fn pass_cost(strategy: &Strategy, demand: &Demand, peel_max_layers: u32) -> f64 {
-    match strategy {
-        Strategy::ABuffer => f64::from(peel_max_layers + 1),
-        s => f64::from(s.passes(demand)),
-    }
-}
-
-/// The cost `peel_max_layers` of `backend`'s model (for reports).
-pub fn peel_max_layers(backend: Backend) -> u32 {
-    match backend {
-        Backend::Gpu => GPU_PEEL_MAX_LAYERS,
-        _ => CPU_PEEL_MAX_LAYERS,
-    }
 }

@@ -22,56 +22,13 @@
 
 pub mod analysis;
 
+pub use crate::backend::{BackEnd, Drawn};
 use crate::error::{Error, Result};
-use crate::frame::{Frame, RenderStats, Timing};
-use crate::options::{Backend, RenderOptions};
+use crate::frame::{Frame, Timing};
+use crate::options::RenderOptions;
 use crate::scene::Scene;
-use crate::strategy::{Demand, Strategy, Support};
+use crate::strategy::{Strategy, Support};
 use std::time::Instant;
-
-/// What a back end's draw returns.
-pub struct Drawn {
-    /// Final premultiplied RGBA, row-major.
-    pub pixels: Vec<[f32; 4]>,
-    /// Work counters.
-    pub stats: RenderStats,
-    /// GPU time from timestamp queries, where the back end has them.
-    pub gpu_ms: Option<f64>,
-}
-
-/// A back end: drawing and a cost model, nothing else.
-pub trait BackEnd {
-    /// Which back end this is.
-    fn kind(&self) -> Backend;
-
-    /// Whether it has `strategy` (default: the strategy table's column).
-    fn support(&self, strategy: &Strategy) -> Support {
-        let e = strategy.entry();
-        match self.kind() {
-            Backend::Gpu => e.gpu,
-            _ => e.cpu,
-        }
-    }
-
-    /// `Err` for what this back end cannot render at all with `opts`
-    /// (device limits, missing device features), before anything is drawn.
-    fn check(&self, _scene: &Scene, _opts: &RenderOptions) -> Result<()> {
-        Ok(())
-    }
-
-    /// One-time work for `scene` kept out of the frame's wall time.
-    fn prepare(&self, _scene: &Scene) -> Result<()> {
-        Ok(())
-    }
-
-    /// The relative cost of `strategy` for a view's `demand`, in units of
-    /// one rasterization pass over the translucent geometry: what `auto`
-    /// compares among the exact strategies.
-    fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64;
-
-    /// Draws `opts.strategy`, never `Auto` (the driver resolves it first).
-    fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn>;
-}
 
 /// Renders `scene` with `opts` on `backend` (`opts.backend` is not
 /// consulted): the one driver every back end and study goes through.
@@ -121,6 +78,23 @@ pub fn render_on(backend: &dyn BackEnd, scene: &Scene, opts: &RenderOptions) -> 
     })
 }
 
+impl crate::cpu::CpuRenderer {
+    /// Renders `scene` with `opts` through the driver (the back end field
+    /// is not consulted).
+    pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
+        render_on(self, scene, opts)
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl crate::gpu::GpuRenderer {
+    /// Renders `scene` with `opts` through the driver (the back end field
+    /// is not consulted).
+    pub fn render(&self, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
+        render_on(self, scene, opts)
+    }
+}
+
 fn refuse_missing(backend: &dyn BackEnd, strategy: &Strategy, name: &'static str) -> Result<()> {
     match backend.support(strategy) {
         Support::Missing { why } => Err(Error::Unsupported {
@@ -134,7 +108,11 @@ fn refuse_missing(backend: &dyn BackEnd, strategy: &Strategy, name: &'static str
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::backend::pass_cost;
+    use crate::frame::RenderStats;
+    use crate::options::Backend;
     use crate::scene::presets;
+    use crate::strategy::Demand;
     use std::cell::RefCell;
 
     /// A back end that draws nothing and records what it was asked.
@@ -158,7 +136,7 @@ mod tests {
             }
         }
         fn cost(&self, s: &Strategy, d: &Demand) -> f64 {
-            analysis::pass_cost(s, d, analysis::CPU_PEEL_MAX_LAYERS)
+            pass_cost(s, d, crate::cpu::PEEL_MAX_LAYERS)
         }
         fn draw(&self, _: &Scene, opts: &RenderOptions) -> Result<Drawn> {
             self.drawn.borrow_mut().push(opts.strategy);
