@@ -53,6 +53,10 @@ pub struct Frame {
     pub stats: RenderStats,
     /// For `Strategy::Auto`: what it chose and why.
     pub auto: Option<AutoChoice>,
+    /// Where the back end ran the strategy through another mechanism with
+    /// the same image (`strategy::Support::Emulated`): how. Its time and
+    /// storage are then that mechanism's, not the strategy's own.
+    pub emulated: Option<&'static str>,
 }
 
 /// Linear to sRGB transfer function, input clamped to [0, 1].
@@ -84,6 +88,7 @@ impl Frame {
             timing: Timing::default(),
             stats: RenderStats::default(),
             auto: None,
+            emulated: None,
         }
     }
 

@@ -75,6 +75,10 @@ pub fn render_on(backend: &dyn BackEnd, scene: &Scene, opts: &RenderOptions) -> 
         },
         stats: drawn.stats,
         auto,
+        emulated: match backend.support(&strategy) {
+            Support::Emulated { how } => Some(how),
+            _ => None,
+        },
     })
 }
 
@@ -195,6 +199,30 @@ mod tests {
         let p = probe(Some(Strategy::PainterObject), 1);
         render_on(&p, &scene, &opts(Strategy::Auto)).unwrap();
         assert_eq!(*p.drawn.borrow(), [Strategy::PainterTriangle]);
+    }
+
+    #[test]
+    fn an_emulated_strategy_is_drawn_and_marked() {
+        struct Emulating(Probe);
+        impl BackEnd for Emulating {
+            fn kind(&self) -> Backend {
+                Backend::Gpu
+            }
+            fn support(&self, _: &Strategy) -> Support {
+                Support::Emulated { how: "replayed" }
+            }
+            fn cost(&self, s: &Strategy, d: &Demand) -> f64 {
+                self.0.cost(s, d)
+            }
+            fn draw(&self, scene: &Scene, opts: &RenderOptions) -> Result<Drawn> {
+                self.0.draw(scene, opts)
+            }
+        }
+        let scene = presets::build("stack").unwrap();
+        let f = render_on(&Emulating(probe(None, 1)), &scene, &opts(Strategy::ABuffer)).unwrap();
+        assert_eq!(f.emulated, Some("replayed"));
+        let f = render_on(&probe(None, 1), &scene, &opts(Strategy::ABuffer)).unwrap();
+        assert_eq!(f.emulated, None);
     }
 
     #[test]
