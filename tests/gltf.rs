@@ -687,6 +687,48 @@ fn external_files_resolve_relative_to_the_gltf() {
     assert!(msg.contains("buffer 0"), "{msg}");
 }
 
+#[test]
+fn malformed_base64_names_its_buffer_or_image() {
+    // A stray symbol, and a dangling sixth of a byte, in a buffer's data URI.
+    for payload in ["AAAA*AAA", "AAAAA"] {
+        let b = minimal(&TRI, &[0, 1, 2], |d| {
+            d["buffers"][0]["uri"] = json!(format!("data:application/octet-stream;base64,{payload}"))
+        });
+        let msg = expect_err(load_slice(&b, "b64"), "invalid base64 in data URI");
+        assert!(msg.contains(": buffer 0: "), "{msg}");
+    }
+    // The same in an image's: the error names material, texture and image.
+    let b = minimal(&TRI, &[0, 1, 2], |d| {
+        d["images"] = json!([{"uri": "data:image/png;base64,iVBORw0K$$$$"}]);
+        d["textures"] = json!([{"source": 0}]);
+        d["materials"][0]["pbrMetallicRoughness"] = json!({"baseColorTexture": {"index": 0}});
+    });
+    let msg = expect_err(load_slice(&b, "b64"), "invalid base64 in data URI");
+    assert!(msg.contains("material 'mat' / texture 0 / image 0"), "{msg}");
+}
+
+#[test]
+fn bad_percent_escapes_name_their_buffer() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-percent");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tri.gltf");
+    let mut doc: Value = serde_json::from_slice(&minimal(&TRI, &[0, 1, 2], |_| {})).unwrap();
+    for (uri, needle) in [
+        ("tri%2.bin", "'%' at byte 3 is not followed by two hex digits"),
+        ("tri%zz.bin", "'%' at byte 3 is not followed by two hex digits"),
+        ("tri%", "'%' at byte 3 is not followed by two hex digits"),
+        ("tri%FF.bin", "do not decode to UTF-8"),
+    ] {
+        doc["buffers"][0]["uri"] = json!(uri);
+        std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+        let msg = expect_err(load(&path), needle);
+        assert!(
+            msg.contains(&format!(": buffer 0: URI '{uri}' has invalid percent-escapes")),
+            "{msg}"
+        );
+    }
+}
+
 /// Appends `bytes` as a new base64 buffer with one view over it; returns the view index.
 fn push_view(d: &mut Value, bytes: &[u8]) -> usize {
     let buffers = d["buffers"].as_array_mut().unwrap();

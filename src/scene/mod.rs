@@ -9,9 +9,11 @@
 pub mod analysis;
 pub mod extreme;
 pub mod gltf;
+mod illumination;
 pub mod mipmap;
 pub mod presets;
 
+pub use illumination::Illumination;
 pub use mipmap::MipLevel;
 
 use crate::error::{Error, Result};
@@ -55,61 +57,6 @@ impl std::str::FromStr for ShadingMode {
                 known: "flat, gouraud, phong".into(),
             })
     }
-}
-
-/// An illumination model and its parameters. All BRDFs are written in their
-/// reciprocal, energy-normalised form (see `shading::illumination`); `base_color`
-/// of the material is the diffuse albedo.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum Illumination {
-    /// Phong (reflection vector) lobe: `ka` ambient and `kd` diffuse weights of
-    /// the base colour, `ks` white specular weight, `shininess` exponent.
-    Phong {
-        ka: f32,
-        kd: f32,
-        ks: f32,
-        shininess: f32,
-    },
-    /// Blinn-Phong (half vector) lobe, same parameters as Phong.
-    BlinnPhong {
-        ka: f32,
-        kd: f32,
-        ks: f32,
-        shininess: f32,
-    },
-    /// Cook-Torrance: Beckmann distribution of the given RMS slope
-    /// `roughness`, Schlick Fresnel from `f0`, Cook-Torrance V-cavity
-    /// geometric attenuation; Lambert diffuse weighted by `kd`.
-    CookTorrance { roughness: f32, f0: Vec3, kd: f32 },
-    /// Ashikhmin-Shirley anisotropic: exponents `nu` (along the tangent) and
-    /// `nv` (along the bitangent), specular reflectance `rs`, diffuse
-    /// reflectance is the base colour scaled by `rd`.
-    AshikhminShirley { nu: f32, nv: f32, rs: Vec3, rd: f32 },
-}
-
-impl Illumination {
-    /// Short name of the model.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Illumination::Phong { .. } => "phong",
-            Illumination::BlinnPhong { .. } => "blinn-phong",
-            Illumination::CookTorrance { .. } => "cook-torrance",
-            Illumination::AshikhminShirley { .. } => "ashikhmin-shirley",
-        }
-    }
-    /// Whether this model needs a tangent frame.
-    pub fn is_anisotropic(&self) -> bool {
-        matches!(self, Illumination::AshikhminShirley { .. })
-    }
-    /// The default for imported glTF materials: Cook-Torrance from the
-    /// metallic-roughness parameters is out of scope, so Blinn-Phong.
-    pub const DEFAULT: Illumination = Illumination::BlinnPhong {
-        ka: 0.15,
-        kd: 1.0,
-        ks: 0.25,
-        shininess: 32.0,
-    };
 }
 
 /// How the material's alpha is used (glTF `alphaMode`).
@@ -442,7 +389,8 @@ impl Scene {
                     ));
                 }
             }
-            crate::shading::illumination::validate(&m.illumination)
+            m.illumination
+                .validate()
                 .map_err(|e| Error::scene(at(), e))?;
         }
         for (ti, t) in self.textures.iter().enumerate() {

@@ -40,54 +40,11 @@ impl Reflectance {
     }
 }
 
-/// Checks a model's parameters; the message names the bad one.
+/// Checks a model's parameters; the message names the bad one. The same as
+/// [`Illumination::validate`], which the scene's validation calls; kept
+/// here for callers of this path.
 pub fn validate(m: &Illumination) -> Result<(), String> {
-    let ok = |name: &str, v: f32, lo: f32, hi: f32| {
-        if v.is_finite() && v >= lo && v <= hi {
-            Ok(())
-        } else {
-            Err(format!(
-                "{} parameter {name} = {v} is outside [{lo}, {hi}]",
-                m.name()
-            ))
-        }
-    };
-    match *m {
-        Illumination::Phong {
-            ka,
-            kd,
-            ks,
-            shininess,
-        }
-        | Illumination::BlinnPhong {
-            ka,
-            kd,
-            ks,
-            shininess,
-        } => {
-            ok("ka", ka, 0.0, 1e3)?;
-            ok("kd", kd, 0.0, 1e3)?;
-            ok("ks", ks, 0.0, 1e3)?;
-            ok("shininess", shininess, 0.0, 1e5)
-        }
-        Illumination::CookTorrance { roughness, f0, kd } => {
-            ok("roughness", roughness, 1e-3, 1e3)?;
-            ok("kd", kd, 0.0, 1e3)?;
-            for c in f0.to_array() {
-                ok("f0", c, 0.0, 1.0)?;
-            }
-            Ok(())
-        }
-        Illumination::AshikhminShirley { nu, nv, rs, rd } => {
-            ok("nu", nu, 0.0, 1e5)?;
-            ok("nv", nv, 0.0, 1e5)?;
-            ok("rd", rd, 0.0, 1e3)?;
-            for c in rs.to_array() {
-                ok("rs", c, 0.0, 1.0)?;
-            }
-            Ok(())
-        }
-    }
+    m.validate()
 }
 
 /// Schlick's Fresnel approximation.
