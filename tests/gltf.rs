@@ -692,7 +692,8 @@ fn malformed_base64_names_its_buffer_or_image() {
     // A stray symbol, and a dangling sixth of a byte, in a buffer's data URI.
     for payload in ["AAAA*AAA", "AAAAA"] {
         let b = minimal(&TRI, &[0, 1, 2], |d| {
-            d["buffers"][0]["uri"] = json!(format!("data:application/octet-stream;base64,{payload}"))
+            d["buffers"][0]["uri"] =
+                json!(format!("data:application/octet-stream;base64,{payload}"))
         });
         let msg = expect_err(load_slice(&b, "b64"), "invalid base64 in data URI");
         assert!(msg.contains(": buffer 0: "), "{msg}");
@@ -704,7 +705,10 @@ fn malformed_base64_names_its_buffer_or_image() {
         d["materials"][0]["pbrMetallicRoughness"] = json!({"baseColorTexture": {"index": 0}});
     });
     let msg = expect_err(load_slice(&b, "b64"), "invalid base64 in data URI");
-    assert!(msg.contains("material 'mat' / texture 0 / image 0"), "{msg}");
+    assert!(
+        msg.contains("material 'mat' / texture 0 / image 0"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -714,8 +718,14 @@ fn bad_percent_escapes_name_their_buffer() {
     let path = dir.join("tri.gltf");
     let mut doc: Value = serde_json::from_slice(&minimal(&TRI, &[0, 1, 2], |_| {})).unwrap();
     for (uri, needle) in [
-        ("tri%2.bin", "'%' at byte 3 is not followed by two hex digits"),
-        ("tri%zz.bin", "'%' at byte 3 is not followed by two hex digits"),
+        (
+            "tri%2.bin",
+            "'%' at byte 3 is not followed by two hex digits",
+        ),
+        (
+            "tri%zz.bin",
+            "'%' at byte 3 is not followed by two hex digits",
+        ),
         ("tri%", "'%' at byte 3 is not followed by two hex digits"),
         ("tri%FF.bin", "do not decode to UTF-8"),
     ] {
@@ -723,7 +733,9 @@ fn bad_percent_escapes_name_their_buffer() {
         std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
         let msg = expect_err(load(&path), needle);
         assert!(
-            msg.contains(&format!(": buffer 0: URI '{uri}' has invalid percent-escapes")),
+            msg.contains(&format!(
+                ": buffer 0: URI '{uri}' has invalid percent-escapes"
+            )),
             "{msg}"
         );
     }

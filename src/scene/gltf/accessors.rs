@@ -106,27 +106,7 @@ impl Importer<'_> {
         let offset = acc.byte_offset.map_or(0, |o| o.0);
         let (data, stride) = match acc.buffer_view {
             None => (&[][..], esize),
-            Some(v) => {
-                let (data, stride) = self.view_bytes(v.value(), location)?;
-                let stride = stride.unwrap_or(esize);
-                if stride < esize {
-                    return Err(at(format!(
-                        "byte stride {stride} is smaller than the element size {esize}"
-                    )));
-                }
-                let need = (stride as u64)
-                    .checked_mul(count as u64 - 1)
-                    .and_then(|n| n.checked_add(offset))
-                    .and_then(|n| n.checked_add(esize as u64));
-                if need.is_none_or(|n| n > data.len() as u64) {
-                    return Err(at(format!(
-                        "{count} elements of {esize} bytes (stride {stride}, offset {offset}) are out of bounds of buffer view {} ({} bytes)",
-                        v.value(),
-                        data.len()
-                    )));
-                }
-                (data, stride)
-            }
+            Some(v) => self.strided_view(a, v.value(), (count, esize, offset), location)?,
         };
         Ok(Layout {
             data,
@@ -137,6 +117,36 @@ impl Importer<'_> {
             ct,
             normalized: acc.normalized,
         })
+    }
+
+    /// Buffer view `v`'s bytes and stride, checked to hold accessor `a`'s
+    /// `count` elements of `esize` bytes from byte `offset` on.
+    fn strided_view(
+        &self,
+        a: usize,
+        v: usize,
+        (count, esize, offset): (usize, usize, u64),
+        location: &str,
+    ) -> Result<(&[u8], usize)> {
+        let at = |m: String| self.err(location, format!("accessor {a}: {m}"));
+        let (data, stride) = self.view_bytes(v, location)?;
+        let stride = stride.unwrap_or(esize);
+        if stride < esize {
+            return Err(at(format!(
+                "byte stride {stride} is smaller than the element size {esize}"
+            )));
+        }
+        let need = (stride as u64)
+            .checked_mul(count as u64 - 1)
+            .and_then(|n| n.checked_add(offset))
+            .and_then(|n| n.checked_add(esize as u64));
+        if need.is_none_or(|n| n > data.len() as u64) {
+            return Err(at(format!(
+                "{count} elements of {esize} bytes (stride {stride}, offset {offset}) are out of bounds of buffer view {v} ({} bytes)",
+                data.len()
+            )));
+        }
+        Ok((data, stride))
     }
 
     /// Decodes accessor `a` to `f32`, `dims` components per element.

@@ -122,7 +122,8 @@ const BASE64: GeneralPurpose = GeneralPurpose::new(
 
 /// Decodes the base64 payload of a `data:` URI. ASCII whitespace is
 /// skipped and the URL-safe `-` and `_` read as `+` and `/`; the error is
-/// the `base64` crate's description of the first bad symbol or length.
+/// the `base64` crate's description of the first bad symbol (its offset
+/// counted with whitespace removed) or of a bad length.
 fn decode_base64(payload: &str) -> std::result::Result<Vec<u8>, String> {
     let standard: Vec<u8> = payload
         .bytes()
@@ -144,9 +145,7 @@ fn percent_decode(uri: &str) -> std::result::Result<String, String> {
     for (i, _) in uri.match_indices('%') {
         let hex = b.get(i + 1..i + 3);
         if !hex.is_some_and(|h| h.iter().all(u8::is_ascii_hexdigit)) {
-            return Err(format!(
-                "'%' at byte {i} is not followed by two hex digits"
-            ));
+            return Err(format!("'%' at byte {i} is not followed by two hex digits"));
         }
     }
     percent_encoding::percent_decode_str(uri)

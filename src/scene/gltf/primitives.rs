@@ -144,7 +144,13 @@ fn assemble(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
 
 impl Importer<'_> {
     /// Imports primitive `p` of mesh `m` under the world transform `world`.
-    pub(super) fn primitive(&mut self, m: usize, p: usize, world: Mat4, name: String) -> Result<()> {
+    pub(super) fn primitive(
+        &mut self,
+        m: usize,
+        p: usize,
+        world: Mat4,
+        name: String,
+    ) -> Result<()> {
         let Some(src) = self.sources(m, p, &name)? else {
             return Ok(());
         };
@@ -255,7 +261,8 @@ impl Importer<'_> {
                 .map(Some),
             None => Ok(None),
         };
-        let (_, positions) = self.read_floats(src.position, &[Type::Vec3], &format!("{name}: POSITION"))?;
+        let (_, positions) =
+            self.read_floats(src.position, &[Type::Vec3], &format!("{name}: POSITION"))?;
         let attrs = Attributes {
             positions,
             normals: read(src.normal, &[Type::Vec3], "NORMAL")?.map(|r| r.1),
