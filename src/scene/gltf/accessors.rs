@@ -76,15 +76,7 @@ fn read_index(b: &[u8], ct: ComponentType) -> Option<u32> {
 impl Importer<'_> {
     /// Checks accessor `a` against its buffer view and returns its layout.
     fn layout(&self, a: usize, allowed: &[Type], location: &str) -> Result<Layout<'_>> {
-        let acc = self.root.accessors.get(a).ok_or_else(|| {
-            self.err(
-                location,
-                format!(
-                    "accessor {a} does not exist ({} accessors)",
-                    self.root.accessors.len()
-                ),
-            )
-        })?;
+        let acc = self.find(&self.root.accessors, ("accessor", a, "accessors"), location)?;
         let at = |m: String| self.err(location, format!("accessor {a}: {m}"));
         let Checked::Valid(GenericComponentType(ct)) = acc.component_type else {
             return Err(at("unknown component type".into()));

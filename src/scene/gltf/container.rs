@@ -257,15 +257,11 @@ impl Importer<'_> {
 
     /// The bytes of buffer view `v`, bounds-checked, and its byte stride.
     pub(super) fn view_bytes(&self, v: usize, location: &str) -> Result<(&[u8], Option<usize>)> {
-        let view = self.root.buffer_views.get(v).ok_or_else(|| {
-            self.err(
-                location,
-                format!(
-                    "buffer view {v} does not exist ({} views)",
-                    self.root.buffer_views.len()
-                ),
-            )
-        })?;
+        let view = self.find(
+            &self.root.buffer_views,
+            ("buffer view", v, "views"),
+            location,
+        )?;
         let b = view.buffer.value();
         let buf = self.buffers.get(b).ok_or_else(|| {
             self.err(

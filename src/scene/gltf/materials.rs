@@ -72,15 +72,11 @@ impl Importer<'_> {
         if let Some(Some(done)) = self.materials.get(mi) {
             return Ok(*done);
         }
-        let Some(mat) = self.root.materials.get(mi) else {
-            return Err(self.err(
-                prim_name,
-                format!(
-                    "material {mi} does not exist ({} materials)",
-                    self.root.materials.len()
-                ),
-            ));
-        };
+        let mat = self.find(
+            &self.root.materials,
+            ("material", mi, "materials"),
+            prim_name,
+        )?;
         let mat_label = label("material", mi, mat.name.as_deref());
         let mut material = self.convert_material(mi, mat, &mat_label)?;
         let pbr = &mat.pbr_metallic_roughness;

@@ -281,6 +281,22 @@ impl<'p> Importer<'p> {
         }
     }
 
+    /// Element `i` of the file's `list` of objects, or an error at
+    /// `location` saying that `what i` does not exist among so many `plural`.
+    fn find<'a, T>(
+        &self,
+        list: &'a [T],
+        (what, i, plural): (&str, usize, &str),
+        location: impl Into<String>,
+    ) -> Result<&'a T> {
+        list.get(i).ok_or_else(|| {
+            self.err(
+                location,
+                format!("{what} {i} does not exist ({} {plural})", list.len()),
+            )
+        })
+    }
+
     /// An [`Error::Gltf`] of this file at `location`.
     fn err(&self, location: impl Into<String>, message: impl Into<String>) -> Error {
         Error::Gltf {

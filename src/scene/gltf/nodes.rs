@@ -84,15 +84,7 @@ impl Importer<'_> {
 
     /// Imports every primitive of mesh `m`, placed by `world`.
     fn mesh(&mut self, m: usize, world: Mat4, node_label: &str) -> Result<()> {
-        let mesh = self.root.meshes.get(m).ok_or_else(|| {
-            self.err(
-                node_label,
-                format!(
-                    "mesh {m} does not exist ({} meshes)",
-                    self.root.meshes.len()
-                ),
-            )
-        })?;
+        let mesh = self.find(&self.root.meshes, ("mesh", m, "meshes"), node_label)?;
         let mesh_label = label("mesh", m, mesh.name.as_deref());
         for p in 0..mesh.primitives.len() {
             self.primitive(
@@ -126,15 +118,7 @@ impl Importer<'_> {
 
     /// Takes the first perspective camera; notes the others.
     fn camera(&mut self, c: usize, world: Mat4, node_label: &str) -> Result<()> {
-        let cam = self.root.cameras.get(c).ok_or_else(|| {
-            self.err(
-                node_label,
-                format!(
-                    "camera {c} does not exist ({} cameras)",
-                    self.root.cameras.len()
-                ),
-            )
-        })?;
+        let cam = self.find(&self.root.cameras, ("camera", c, "cameras"), node_label)?;
         let cam_label = format!("{node_label} / {}", label("camera", c, cam.name.as_deref()));
         let p = match (&cam.type_, &cam.perspective) {
             (Checked::Valid(json::camera::Type::Perspective), Some(p)) => p.clone(),

@@ -47,30 +47,15 @@ fn mipmapped(f: &Option<Checked<json::texture::MinFilter>>) -> bool {
 impl Importer<'_> {
     /// Scene texture index of glTF texture `ti`, decoding its image on first use.
     pub(super) fn texture(&mut self, ti: usize, mat_label: &str) -> Result<usize> {
-        let Some(tex) = self.root.textures.get(ti) else {
-            return Err(self.err(
-                mat_label,
-                format!(
-                    "base colour texture {ti} does not exist ({} textures)",
-                    self.root.textures.len()
-                ),
-            ));
-        };
+        let what = ("base colour texture", ti, "textures");
+        let tex = self.find(&self.root.textures, what, mat_label)?;
         let tex_label = format!(
             "{mat_label} / {}",
             label("texture", ti, tex.name.as_deref())
         );
         let sampling = self.sampling(tex.sampler.map(|s| s.value()), &tex_label)?;
         let src = tex.source.value();
-        let Some(image) = self.root.images.get(src) else {
-            return Err(self.err(
-                tex_label,
-                format!(
-                    "image {src} does not exist ({} images)",
-                    self.root.images.len()
-                ),
-            ));
-        };
+        let image = self.find(&self.root.images, ("image", src, "images"), &tex_label)?;
         let key = image
             .buffer_view
             .map_or(ImageKey::Image(src), |v| ImageKey::View(v.value()));
