@@ -1,11 +1,15 @@
-//! Closed-form images: results known from the compositing equations.
+//! Closed-form images: results known from the compositing equations, held
+//! on both back ends (each test is `fn case(backend)`, instantiated as
+//! `cpu::case` and `gpu::case`).
 
 mod common;
 use common::*;
 use glam::Vec3;
-use oit::{render, OpacityModel, Scene, Strategy};
+use oit::{Backend, OpacityModel, Scene, Strategy};
 
-const ALL: [Strategy; 5] = [
+/// Every strategy that composites translucency, on both back ends
+/// (`auto` plans one of them; `zbuffer` refuses translucency).
+const ALL: [Strategy; 6] = [
     Strategy::ABuffer,
     Strategy::PainterObject,
     Strategy::PainterTriangle,
@@ -13,43 +17,86 @@ const ALL: [Strategy; 5] = [
     Strategy::Peel {
         max_layers: Some(1000),
     },
+    Strategy::Auto,
 ];
 
-#[test]
-fn n_full_screen_layers_cover_one_minus_one_minus_a_to_the_n() {
-    for n in [1u32, 2, 5, 16, 100] {
-        for a in [0.1f32, 0.45, 0.9] {
-            let mut s = Scene {
-                camera: Some(camera()),
-                ..Scene::default()
-            };
-            for i in 0..n {
-                // Quads of half-size 2|z| overfill the 90-degree view.
-                let z = -1.0 - i as f32 * 0.05;
-                push_quad(&mut s, z, -2.0 * z, unlit(Vec3::ONE, a));
-            }
-            let expect = 1.0 - (1.0 - a as f64).powi(n as i32);
-            for st in ALL {
-                let f = render(&s, &opts(st, 16, 16)).unwrap();
-                for p in &f.pixels {
-                    // Each layer's alpha passes ln_1p/expm1 (a few ulps) and each
-                    // of the n compositing steps rounds once: 8 n ulps of 1.
-                    let tol = 8.0 * n as f64 * f32::EPSILON as f64;
-                    for c in p {
-                        assert!(
-                            (*c as f64 - expect).abs() <= tol,
-                            "{st} n={n} a={a}: {p:?} vs {expect}"
-                        );
-                    }
+/// The opacity of a plain layer of surface alpha `a` under `model`, in f64:
+/// `a` itself for the exact model, its optical depth `-ln(1 - a)` clamped
+/// to 1 for the linearised one (`shading::opacity`).
+fn layer_opacity(model: OpacityModel, a: f32) -> f64 {
+    let a = a as f64;
+    match model {
+        OpacityModel::Exact => a,
+        OpacityModel::Linear => (-(-a).ln_1p()).min(1.0),
+    }
+}
+
+/// Peeling is n passes over n layers: 100 layers take 1.5 to 5 s a render
+/// on lavapipe (measured, 16x16), against under 0.1 s for the A-buffer and
+/// painters. So the GPU peels the 100-layer stack in one of the six
+/// (model, alpha) cases only; every other case runs in full.
+fn slow_on_lavapipe(backend: Backend, st: Strategy, model: OpacityModel, n: u32, a: f32) -> bool {
+    let peel = matches!(st, Strategy::Peel { .. });
+    backend != Backend::Cpu && peel && n >= 100 && (model, a) != (OpacityModel::Exact, 0.45)
+}
+
+fn n_full_screen_layers_cover_one_minus_one_minus_a_to_the_n(backend: Backend) {
+    for model in OpacityModel::ALL {
+        for n in [1u32, 2, 5, 16, 100] {
+            for a in [0.1f32, 0.45, 0.9] {
+                let mut s = Scene {
+                    camera: Some(camera()),
+                    ..Scene::default()
+                };
+                for i in 0..n {
+                    // Quads of half-size 2|z| overfill the 90-degree view.
+                    let z = -1.0 - i as f32 * 0.05;
+                    push_quad(&mut s, z, -2.0 * z, unlit(Vec3::ONE, a));
                 }
-                assert_eq!(f.stats.fragments, 256 * n as u64, "{st}");
+                let op = layer_opacity(model, a);
+                let expect = 1.0 - (1.0 - op).powi(n as i32);
+                let o = oit::RenderOptions {
+                    opacity: model,
+                    ..opts(Strategy::ABuffer, 16, 16)
+                };
+                for st in ALL {
+                    if slow_on_lavapipe(backend, st, model, n, a) {
+                        continue;
+                    }
+                    let f = render_on(
+                        backend,
+                        &s,
+                        &oit::RenderOptions {
+                            strategy: st,
+                            ..o.clone()
+                        },
+                    );
+                    // Each of the n compositing steps rounds once, and the
+                    // linearised opacity's ln_1p is within an ulp or two,
+                    // which the n steps amplify by at most n: 8 n ulps of 1.
+                    let tol = 8.0 * n as f64 * f32::EPSILON as f64;
+                    for p in &f.pixels {
+                        for c in p {
+                            let e = (*c as f64 - expect).abs();
+                            assert!(
+                                e <= tol,
+                                "{} {st} {} n={n} a={a}: {p:?} vs {expect}",
+                                backend.name(),
+                                model.name()
+                            );
+                        }
+                    }
+                    assert_eq!(f.stats.fragments, 256 * n as u64, "{st}");
+                }
             }
         }
     }
 }
 
-#[test]
-fn red_over_green_over_blue() {
+/// Red over green (both alpha 0.45) over an opaque blue background: with
+/// layer opacity `a` (0.45 exact, `tau = -ln 0.55 = 0.5978` linearised),
+/// `[a, (1 - a) a, (1 - a)^2, 1]`.
+fn red_over_green_over_blue(backend: Backend) {
     let mut s = Scene {
         camera: Some(camera()),
         ..Scene::default()
@@ -57,44 +104,34 @@ fn red_over_green_over_blue() {
     // Submitted back first, so painters and submission order disagree with depth order.
     push_quad(&mut s, -2.0, 4.0, unlit(Vec3::new(0.0, 1.0, 0.0), 0.45));
     push_quad(&mut s, -1.0, 2.0, unlit(Vec3::new(1.0, 0.0, 0.0), 0.45));
-    for st in ALL {
-        for model in [OpacityModel::Exact] {
+    for model in OpacityModel::ALL {
+        let a = layer_opacity(model, 0.45);
+        let expect = [a, (1.0 - a) * a, (1.0 - a) * (1.0 - a), 1.0];
+        for st in ALL {
             let o = oit::RenderOptions {
                 opacity: model,
                 background: [0.0, 0.0, 1.0, 1.0],
                 ..opts(st, 8, 8)
             };
-            let f = render(&s, &o).unwrap();
+            let f = render_on(backend, &s, &o);
             for p in &f.pixels {
-                let expect = [0.45, 0.2475, 0.3025, 1.0];
                 for k in 0..4 {
-                    // Two compositing steps and the alpha round trip: a few ulps.
-                    assert!((p[k] - expect[k]).abs() < 1e-6, "{st}: {p:?}");
+                    // 0.45 is 1.2e-8 from its f32, ln_1p is within an ulp,
+                    // and two compositing steps round once each: a few ulps
+                    // of 1; 1e-6 is about 8.
+                    assert!(
+                        (p[k] as f64 - expect[k]).abs() <= 1e-6,
+                        "{} {st} {}: {p:?} vs {expect:?}",
+                        backend.name(),
+                        model.name()
+                    );
                 }
             }
         }
     }
 }
 
-#[test]
-fn linear_model_on_the_same_stack_uses_tau_not_alpha() {
-    // alpha 0.45 is optical depth -ln(0.55) = 0.5978; the linearised opacity is that.
-    let mut s = Scene {
-        camera: Some(camera()),
-        ..Scene::default()
-    };
-    push_quad(&mut s, -1.0, 2.0, unlit(Vec3::ONE, 0.45));
-    let o = oit::RenderOptions {
-        opacity: OpacityModel::Linear,
-        ..opts(Strategy::ABuffer, 4, 4)
-    };
-    let f = render(&s, &o).unwrap();
-    let tau = -(0.55f32).ln();
-    assert!((f.pixels[0][0] - tau).abs() < 1e-6, "{:?}", f.pixels[0]);
-}
-
-#[test]
-fn opaque_front_surface_hides_everything_behind() {
+fn opaque_front_surface_hides_everything_behind(backend: Backend) {
     let mut s = Scene {
         camera: Some(camera()),
         ..Scene::default()
@@ -110,14 +147,22 @@ fn opaque_front_surface_hides_everything_behind() {
     let mut front = unlit(Vec3::new(0.2, 0.4, 0.6), 1.0);
     front.alpha_mode = oit::scene::AlphaMode::Opaque;
     push_quad(&mut s, -1.0, 3.0, front);
-    for st in ALL {
-        let f = render(&s, &opts(st, 8, 8)).unwrap();
+    for st in ALL.into_iter().chain([Strategy::ZBuffer]) {
+        let f = render_on(backend, &s, &opts(st, 8, 8));
         for p in &f.pixels {
-            assert_eq!(*p, [0.2, 0.4, 0.6, 1.0], "{st}");
+            assert_eq!(*p, [0.2, 0.4, 0.6, 1.0], "{} {st}", backend.name());
         }
         assert_eq!(
-            f.stats.fragments, 0,
-            "{st}: translucent fragments behind the opaque surface are hidden"
+            f.stats.fragments,
+            0,
+            "{} {st}: translucent fragments behind the opaque surface are hidden",
+            backend.name()
         );
     }
 }
+
+on_both_backends!(
+    n_full_screen_layers_cover_one_minus_one_minus_a_to_the_n,
+    red_over_green_over_blue,
+    opaque_front_surface_hides_everything_behind,
+);

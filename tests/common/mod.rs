@@ -3,7 +3,7 @@
 
 use glam::{Vec2, Vec3};
 use oit::scene::{AlphaMode, Camera, Material, Mesh, Scene, ShadingMode};
-use oit::{Frame, RenderOptions, Strategy as Composite};
+use oit::{Backend, Frame, RenderOptions, Strategy as Composite};
 use proptest::prelude::*;
 
 /// A camera at the origin looking down -Z with a 90 degree field of view:
@@ -76,14 +76,91 @@ pub fn opts(strategy: Composite, w: u32, h: u32) -> RenderOptions {
     }
 }
 
-/// Largest absolute difference between two frames.
+/// Largest absolute difference between two frames; a NaN on either side
+/// counts as an infinite difference (`f32::max` alone would drop it, and
+/// two NaN would compare as equal).
 pub fn max_diff(a: &Frame, b: &Frame) -> f32 {
+    assert_eq!((a.width, a.height), (b.width, b.height), "frame sizes");
     a.pixels
         .iter()
         .flatten()
         .zip(b.pixels.iter().flatten())
-        .map(|(x, y)| (x - y).abs())
+        .map(|(x, y)| nan_is_infinite((x - y).abs()))
         .fold(0.0, f32::max)
+}
+
+/// `d`, or `+inf` where `d` is NaN: for maxima of differences.
+pub fn nan_is_infinite(d: f32) -> f32 {
+    if d.is_nan() {
+        f32::INFINITY
+    } else {
+        d
+    }
+}
+
+/// Whether tests on `backend` can run here. The CPU always can; the GPU
+/// when an adapter exists. Without one the GPU test prints why and
+/// passes as a skip, unless `OIT_REQUIRE_GPU=1` (CI, where lavapipe is
+/// installed), which turns the skip into a failure.
+pub fn backend_ready(backend: Backend) -> bool {
+    match backend {
+        Backend::Cpu => true,
+        _ => gpu_ready(),
+    }
+}
+
+fn gpu_ready() -> bool {
+    let why = gpu_missing_reason();
+    if let Some(why) = &why {
+        if std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+            panic!("OIT_REQUIRE_GPU=1 but {why}");
+        }
+        eprintln!("skipping GPU test: {why}");
+    }
+    why.is_none()
+}
+
+#[cfg(feature = "gpu")]
+fn gpu_missing_reason() -> Option<String> {
+    oit::shared_gpu().err().map(|e| e.to_string())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_missing_reason() -> Option<String> {
+    Some("built without the `gpu` feature".into())
+}
+
+/// Renders `scene` with `o` on `backend`, panicking with the back end and
+/// strategy on an error (the tests render only valid scenes).
+pub fn render_on(backend: Backend, scene: &Scene, o: &RenderOptions) -> Frame {
+    let o = RenderOptions {
+        backend,
+        ..o.clone()
+    };
+    oit::render(scene, &o).unwrap_or_else(|e| panic!("{} {}: {e}", backend.name(), o.strategy))
+}
+
+/// Instantiates each `fn case(backend: Backend)` named as two tests,
+/// `cpu::case` and `gpu::case` (vello's `property.rs` pattern); the GPU
+/// one skips as [`backend_ready`] says.
+#[macro_export]
+macro_rules! on_both_backends {
+    ($($case:ident),+ $(,)?) => {
+        mod cpu {
+            $(#[test]
+            fn $case() {
+                super::$case(oit::Backend::Cpu)
+            })+
+        }
+        mod gpu {
+            $(#[test]
+            fn $case() {
+                if $crate::common::backend_ready(oit::Backend::Gpu) {
+                    super::$case(oit::Backend::Gpu)
+                }
+            })+
+        }
+    };
 }
 
 /// A generated triangle: corners in view space in front of the camera,
