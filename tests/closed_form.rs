@@ -71,10 +71,12 @@ fn n_full_screen_layers_cover_one_minus_one_minus_a_to_the_n(backend: Backend) {
                             ..o.clone()
                         },
                     );
-                    // Each of the n compositing steps rounds once, and the
-                    // linearised opacity's ln_1p is within an ulp or two,
-                    // which the n steps amplify by at most n: 8 n ulps of 1.
-                    let tol = 8.0 * n as f64 * f32::EPSILON as f64;
+                    // Each of the n compositing steps rounds once (half an
+                    // ulp of 1 at most), and the linearised opacity's ln_1p
+                    // is within an ulp, which the n steps amplify by at
+                    // most n: 2 n ulps of 1. Measured: at most 0.69 n ulps,
+                    // CPU and lavapipe alike (exact model, a = 0.9).
+                    let tol = 2.0 * n as f64 * f32::EPSILON as f64;
                     for p in &f.pixels {
                         for c in p {
                             let e = (*c as f64 - expect).abs();
@@ -116,11 +118,12 @@ fn red_over_green_over_blue(backend: Backend) {
             let f = render_on(backend, &s, &o);
             for p in &f.pixels {
                 for k in 0..4 {
-                    // 0.45 is 1.2e-8 from its f32, ln_1p is within an ulp,
-                    // and two compositing steps round once each: a few ulps
-                    // of 1; 1e-6 is about 8.
+                    // The closed form takes the f32 alpha, so only ln_1p
+                    // (an ulp) and two compositing steps (half an ulp of 1
+                    // each) round: 2 ulps of 1. Measured: 7.8e-9 on the
+                    // CPU, 6.0e-8 (half an ulp) on lavapipe.
                     assert!(
-                        (p[k] as f64 - expect[k]).abs() <= 1e-6,
+                        (p[k] as f64 - expect[k]).abs() <= 2.0 * f32::EPSILON as f64,
                         "{} {st} {}: {p:?} vs {expect:?}",
                         backend.name(),
                         model.name()

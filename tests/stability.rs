@@ -1,6 +1,8 @@
-//! The extreme suite on the CPU: no NaN, Inf or negative value anywhere, and
-//! errors against the closed forms within stated bounds.
+//! The extreme suite on both back ends (each test is `fn case(backend)`,
+//! instantiated as `cpu::case` and `gpu::case`): no NaN, Inf or negative
+//! value anywhere, and errors against the closed forms within stated bounds.
 
+mod common;
 use oit::stability::{run_case, CASES};
 use oit::{Backend, OpacityModel, Strategy};
 
@@ -11,36 +13,50 @@ const STRATEGIES: [Strategy; 4] = [
     Strategy::Auto,
 ];
 
+/// The bound on the error of `layers` compositing steps against the f64
+/// closed form. Each step rounds once (half an ulp of 1 at most), so the
+/// worst case is `layers` ulps; the roundings are not correlated, and
+/// their sum grows like `sqrt(layers)` ulps: 4 sqrt(layers) ulps leaves a
+/// margin of 4 over that. Measured (CPU and lavapipe alike): 63 ulps for
+/// the 4096 layers of `deep` (bound 256), 3.5 ulps for 1024 layers on the
+/// CPU (bound 128) and 1.1 ulps for 128 on lavapipe (bound 45).
+fn deep_bound(layers: u32) -> f64 {
+    4.0 * (layers as f64).sqrt() * f32::EPSILON as f64
+}
+
 fn bound(case: &str) -> f64 {
     if case.starts_with("deep") {
-        // 4096 f32 compositing steps, each rounding once: 4096 ulps of 1.
-        4096.0 * f32::EPSILON as f64
-    } else if case.starts_with("coplanar:ulps") {
-        // Layers a few ulps apart in view depth project to the same f32 depth:
+        deep_bound(4096)
+    } else if case.starts_with("coplanar:ulps=1") {
+        // Layers an ulp apart in view depth project to the same f32 depth:
         // the tie-break then orders them by primitive id, which is the wrong
         // order here by construction. The error is the depth precision, and
         // is at most the difference of two orders of 4 layers: below 1.
+        // Measured: 0.354 on the CPU and on lavapipe.
         1.0
     } else {
-        // A handful of layers: a few ulps of values in [0, 1], plus the
-        // f32 transmittance of tau = 1e-8 rounding to 1 (the alpha channel
-        // then loses 4 layers * 1e-8).
+        // A handful of layers (and `coplanar:ulps=64`, whose 64 ulps of
+        // depth the projection keeps apart, so its order is right): a few
+        // ulps of values in [0, 1], plus the f32 transmittance of tau = 1e-8
+        // rounding to 1 (the alpha channel then loses 4 layers * 1e-8).
+        // Measured: at most 8.7e-8 (`stiff:tau=1e-4`, painters), CPU and
+        // lavapipe alike.
         1e-7
     }
 }
 
-#[test]
-fn extreme_cases_are_finite_and_close_to_closed_form() {
+fn extreme_cases_are_finite_and_close_to_closed_form(backend: Backend) {
     for case in CASES {
         for strategy in STRATEGIES {
             for model in OpacityModel::ALL {
-                let r = run_case(case, strategy, Backend::Cpu, model, (4, 4)).unwrap();
+                let r = run_case(case, strategy, backend, model, (4, 4)).unwrap();
                 assert!(r.error.is_none(), "{case} {strategy}: {:?}", r.error);
                 assert_eq!(r.non_finite + r.negative + r.above_one_alpha, 0, "{r:?}");
                 if let Some(e) = r.max_abs_error {
                     assert!(
                         e <= bound(case),
-                        "{case} {} {}: {e} > {}",
+                        "{case} {} {} {}: {e} > {}",
+                        backend.name(),
                         r.strategy,
                         model.name(),
                         bound(case)
@@ -51,53 +67,39 @@ fn extreme_cases_are_finite_and_close_to_closed_form() {
     }
 }
 
-#[test]
-fn peeling_thousands_of_layers_matches_the_abuffer() {
-    // Peeling is layers x geometry: 1024 layers keep the test short.
-    let case = "deep:layers=1024,alpha=0.0078125";
-    let a = run_case(
-        case,
-        Strategy::ABuffer,
-        Backend::Cpu,
-        OpacityModel::Exact,
-        (2, 2),
-    )
-    .unwrap();
-    let p = run_case(
-        case,
-        Strategy::Peel { max_layers: None },
-        Backend::Cpu,
-        OpacityModel::Exact,
-        (2, 2),
-    )
-    .unwrap();
+fn peeling_a_deep_stack_matches_the_abuffer(backend: Backend) {
+    // Peeling is layers x geometry: 1024 layers keep the CPU test short;
+    // lavapipe peels 100 layers in about 1.5 s (16x16), and the time grows
+    // with the square of the depth, so the GPU peels 128.
+    let layers = if backend == Backend::Cpu { 1024 } else { 128 };
+    let case = format!("deep:layers={layers},alpha=0.0078125");
+    let run = |strategy| run_case(&case, strategy, backend, OpacityModel::Exact, (2, 2)).unwrap();
+    let a = run(Strategy::ABuffer);
+    let p = run(Strategy::Peel { max_layers: None });
+    assert!(a.error.is_none() && p.error.is_none(), "{a:?} {p:?}");
     assert_eq!(
         a.max_abs_error, p.max_abs_error,
         "peel and the A-buffer composite the same sequence"
     );
-    // 1024 compositing steps: 1024 ulps of 1.
-    assert!(a.max_abs_error.unwrap() <= 1024.0 * f32::EPSILON as f64);
+    let e = a.max_abs_error.unwrap();
+    assert!(e <= deep_bound(layers), "{e} > {}", deep_bound(layers));
 }
 
-#[test]
-fn coincident_layers_tie_identically_in_every_exact_strategy() {
-    let a = run_case(
-        "coplanar",
-        Strategy::ABuffer,
-        Backend::Cpu,
-        OpacityModel::Exact,
-        (4, 4),
-    )
-    .unwrap();
-    let p = run_case(
-        "coplanar",
-        Strategy::Peel { max_layers: None },
-        Backend::Cpu,
-        OpacityModel::Exact,
-        (4, 4),
-    )
-    .unwrap();
+fn coincident_layers_tie_identically_in_every_exact_strategy(backend: Backend) {
+    let run =
+        |strategy| run_case("coplanar", strategy, backend, OpacityModel::Exact, (4, 4)).unwrap();
+    let a = run(Strategy::ABuffer);
+    let p = run(Strategy::Peel { max_layers: None });
     assert_eq!(a.max_abs_error, p.max_abs_error);
-    // Exactly coincident: the closed form's tie rule (submission order) is the renderers'.
-    assert!(a.max_abs_error.unwrap() < 1e-6);
+    // Exactly coincident: the closed form's tie rule (submission order) is
+    // the renderers', so the error is that of a handful of layers.
+    // Measured: 6.0e-8 on the CPU, 2.9e-8 on lavapipe.
+    let e = a.max_abs_error.unwrap();
+    assert!(e <= bound("coplanar"), "{e}");
 }
+
+on_both_backends!(
+    extreme_cases_are_finite_and_close_to_closed_form,
+    peeling_a_deep_stack_matches_the_abuffer,
+    coincident_layers_tie_identically_in_every_exact_strategy,
+);
