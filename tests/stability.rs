@@ -27,7 +27,7 @@ fn deep_bound(layers: u32) -> f64 {
 fn bound(case: &str) -> f64 {
     if case.starts_with("deep") {
         deep_bound(4096)
-    } else if case.starts_with("coplanar:ulps=1") {
+    } else if case == "coplanar:ulps=1" {
         // Layers an ulp apart in view depth project to the same f32 depth:
         // the tie-break then orders them by primitive id, which is the wrong
         // order here by construction. The error is the depth precision, and
