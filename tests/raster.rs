@@ -70,35 +70,160 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
+    /// The A-buffer sorts by (depth, primitive id): permuting the triangles
+    /// changes the ids, so it may change the order only of fragments that
+    /// tie exactly in depth. Checked per pixel, in every case:
+    /// * a permutation that keeps every exactly tied pair (the census
+    ///   below) in its relative order gives a bit-identical frame;
+    /// * an arbitrary permutation (rotate and reverse) gives a bit-identical
+    ///   frame at every pixel without a tie, and at a tie pixel differs by
+    ///   at most what reordering the tied group can change (`tie_bound`).
     #[test]
     fn abuffer_is_independent_of_submission_order(tris in soup(10), seed in any::<u64>()) {
-        let a = render(&soup_scene(&tris), &opts(Strategy::ABuffer, W, H)).unwrap();
-        // Rotate and reverse: a permutation that moves every triangle. Ties
-        // between coplanar triangles are broken by primitive id, which the
-        // permutation changes, so those pixels are compared only where the
-        // shuffled tie order is the same: here we drop exact duplicates.
-        let mut shuffled: Vec<GenTri> = tris.clone();
-        let mut seen: Vec<[glam::Vec3; 3]> = Vec::new();
-        shuffled.retain(|t| { let dup = seen.contains(&t.p); seen.push(t.p); !dup });
-        let original = shuffled.clone();
-        let k = (seed as usize) % shuffled.len().max(1);
-        shuffled.rotate_left(k);
-        shuffled.reverse();
-        let x = render(&soup_scene(&original), &opts(Strategy::ABuffer, W, H)).unwrap();
-        let y = render(&soup_scene(&shuffled), &opts(Strategy::ABuffer, W, H)).unwrap();
+        let n = tris.len();
+        let ties = tie_census(&tris);
+        let k = (seed as usize) % n;
+        let mut any: Vec<usize> = (0..n).collect();
+        any.rotate_left(k);
+        any.reverse();
+        let keeping = keep_tied_order(&any, &ties);
+        let x = render(&soup_scene(&tris), &opts(Strategy::ABuffer, W, H)).unwrap();
+        let y = render(&soup_scene(&permuted(&tris, &any)), &opts(Strategy::ABuffer, W, H)).unwrap();
+        let z = render(&soup_scene(&permuted(&tris, &keeping)), &opts(Strategy::ABuffer, W, H)).unwrap();
         prop_assert_eq!(x.stats.fragments, y.stats.fragments);
-        // Same fragments in the same (depth) order: bit-identical, unless two
-        // different triangles tie exactly in depth at a pixel (coplanar kind-0
-        // triangles do); there the order, and the result, may change by the
-        // reordering of two over steps. 1e-6 bounds one such swap (a few ulps).
-        let d = max_diff(&x, &y);
-        prop_assert!(d <= 1e-6 || has_coplanar_pair(&original), "max diff {d}");
-        prop_assert!(a.stats.fragments >= x.stats.fragments);
+        prop_assert_eq!(x.stats.fragments, z.stats.fragments);
+        prop_assert!(x.pixels == z.pixels, "tie order kept, yet max diff {}", max_diff(&x, &z));
+        for (p, (a, b)) in x.pixels.iter().zip(&y.pixels).enumerate() {
+            let tied = &ties.at[p];
+            if tied.is_empty() {
+                prop_assert!(a == b, "pixel {p} has no tie: {a:?} vs {b:?}");
+            } else {
+                let bound = tie_bound(&tris, tied);
+                for c in 0..4 {
+                    let d = nan_is_infinite((a[c] - b[c]).abs());
+                    prop_assert!(d <= bound[c], "pixel {p} (ties {tied:?}) channel {c}: {d} > {}", bound[c]);
+                }
+            }
+        }
     }
 }
 
-fn has_coplanar_pair(t: &[GenTri]) -> bool {
-    t.iter().filter(|t| t.p.iter().all(|v| v.z == -2.0)).count() >= 2
+/// Where triangles of a soup tie exactly in depth.
+struct Ties {
+    /// Per pixel, the triangles (indices into the soup) that tie with
+    /// another there; empty where none does.
+    at: Vec<Vec<usize>>,
+    /// Every pair `(i, j)`, `i < j`, that ties at some pixel.
+    pairs: Vec<(usize, usize)>,
+}
+
+/// A census of exact depth ties, pair by pair, through the renderer's own
+/// depth arithmetic: triangles `i` and `j` alone, opaque and of different
+/// colours, rendered by the z-buffer (which keeps the least (depth,
+/// primitive id) key) in both submission orders. Where their depths differ
+/// the nearer wins in both; where both cover a pixel at exactly the same
+/// depth the first submitted wins, so the colour changes with the order.
+/// A triangle's depth depends only on its own corners and the camera, so
+/// the ties are those of the whole soup.
+fn tie_census(tris: &[GenTri]) -> Ties {
+    let mut ties = Ties {
+        at: vec![Vec::new(); (W * H) as usize],
+        pairs: Vec::new(),
+    };
+    let opaque = |c: glam::Vec3| {
+        let mut m = unlit(c, 1.0);
+        m.alpha_mode = oit::scene::AlphaMode::Opaque;
+        m
+    };
+    // `i` red, `j` green, submitted in either order.
+    let pair = |i: &GenTri, j: &GenTri, i_first: bool| {
+        let mut s = soup_scene(&[]);
+        let (red, green) = ((i.p, opaque(glam::Vec3::X)), (j.p, opaque(glam::Vec3::Y)));
+        let [a, b] = if i_first { [red, green] } else { [green, red] };
+        push_triangle(&mut s, a.0, a.1);
+        push_triangle(&mut s, b.0, b.1);
+        render(&s, &opts(Strategy::ZBuffer, W, H)).unwrap()
+    };
+    for i in 0..tris.len() {
+        for j in i + 1..tris.len() {
+            let a = pair(&tris[i], &tris[j], true);
+            let b = pair(&tris[i], &tris[j], false);
+            let mut found = false;
+            for (p, (u, v)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+                // A tie shows the first submitted: red in `a`, green in `b`.
+                if u[0] == 1.0 && v[1] == 1.0 {
+                    for t in [i, j] {
+                        if !ties.at[p].contains(&t) {
+                            ties.at[p].push(t);
+                        }
+                    }
+                    found = true;
+                }
+            }
+            if found {
+                ties.pairs.push((i, j));
+            }
+        }
+    }
+    ties
+}
+
+/// `order` (a permutation of soup indices) changed so that every tied pair
+/// keeps its original relative order: the places of the triangles that
+/// tie with any other are refilled with them in ascending index.
+fn keep_tied_order(order: &[usize], ties: &Ties) -> Vec<usize> {
+    let tied = |t: usize| ties.pairs.iter().any(|&(i, j)| i == t || j == t);
+    let mut sorted: Vec<usize> = order.iter().copied().filter(|&t| tied(t)).collect();
+    sorted.sort_unstable();
+    let mut next = sorted.into_iter();
+    order
+        .iter()
+        .map(|&t| if tied(t) { next.next().unwrap() } else { t })
+        .collect()
+}
+
+fn permuted(tris: &[GenTri], order: &[usize]) -> Vec<GenTri> {
+    order.iter().map(|&i| tris[i].clone()).collect()
+}
+
+/// How far a pixel may change when the triangles `tied` (which tie there)
+/// are composited in another order, per channel. Everything in front of
+/// the tied group is the same fragments in the same order, so it is the
+/// group's composite, seen through the transmittance in front (at most 1),
+/// that changes: for colours in [0, 1] that composite lies in
+/// `[0, 1 - prod(1 - a)]` in any order, so it moves by at most that. The
+/// transmittance (and the alpha channel) is a product of the same factors
+/// in another order: rounding only, at most one ulp of 1 per fragment of
+/// the pixel; 16 ulps covers the soup's at most 12 triangles, and the same
+/// 16 ulps are added to the colour bound for its rounding. Measured over
+/// 48 cases: the alpha channel never moved (0 ulps), the colour by at most
+/// 0.76 of its bound; 38 of them had ties, 25 a pixel that changed.
+fn tie_bound(tris: &[GenTri], tied: &[usize]) -> [f32; 4] {
+    let rounding = 16.0 * f32::EPSILON;
+    let kept: f32 = tied.iter().map(|&t| 1.0 - tris[t].alpha).product();
+    let colour = 1.0 - kept + rounding;
+    [colour, colour, colour, rounding]
+}
+
+#[test]
+fn tie_census_finds_coplanar_overlap_and_nothing_else() {
+    use glam::Vec3;
+    let t = |z: f32, dx: f32| GenTri {
+        p: [
+            Vec3::new(-1.0 + dx, -1.0, z),
+            Vec3::new(1.0 + dx, -1.0, z),
+            Vec3::new(dx, 1.0, z),
+        ],
+        color: Vec3::ONE,
+        alpha: 0.5,
+    };
+    // 0 and 1 coplanar and overlapping; 2 behind both; 3 coplanar with
+    // 0 and 1 but off to the side, overlapping 1 only.
+    let ties = tie_census(&[t(-2.0, 0.0), t(-2.0, 0.5), t(-2.5, 0.0), t(-2.0, 1.9)]);
+    assert_eq!(ties.pairs, vec![(0, 1), (1, 3)]);
+    let both = ties.at.iter().filter(|v| v.len() >= 2).count();
+    assert!(both > 20, "{both} tie pixels");
+    assert_eq!(keep_tied_order(&[3, 2, 1, 0], &ties), vec![0, 2, 1, 3]);
 }
 
 #[test]
