@@ -1,4 +1,6 @@
-//! Property tests: the strategies agree where theory says they must.
+//! Property tests: the strategies agree where theory says they must, on
+//! both back ends (each property is `fn case(backend, ..)`, run as
+//! `cpu::case` and `gpu::case`; see `common::prop_on_both_backends!`).
 //! Generated scenes are triangle soups and stacks seen by a fixed camera at
 //! 24x24 pixels; proptest shrinks failures to a few triangles.
 
@@ -6,15 +8,16 @@ mod common;
 use common::*;
 use glam::Vec3;
 use oit::composite::{over, under, Accum};
-use oit::{render, Fragment, OpacityModel, RenderOptions, Scene, Strategy};
+use oit::{Backend, Fragment, OpacityModel, RenderOptions, Scene, Strategy};
 use proptest::prelude::*;
 use proptest::strategy::Strategy as _;
+use proptest::test_runner::TestCaseError;
 
 const W: u32 = 24;
 const H: u32 = 24;
 
-fn run(scene: &Scene, strategy: Strategy) -> oit::Frame {
-    render(scene, &opts(strategy, W, H)).unwrap()
+fn run(backend: Backend, scene: &Scene, strategy: Strategy) -> oit::Frame {
+    render_on(backend, scene, &opts(strategy, W, H))
 }
 
 /// Non-intersecting triangles parallel to the image plane at distinct depths.
@@ -52,122 +55,244 @@ fn shuffle<T>(v: &mut [T], seed: u64) {
     }
 }
 
+/// 1. Peeling until done equals the A-buffer bit for bit, coplanar and
+/// duplicated triangles included: both composite the same fragments in
+/// the same (depth, primitive id) order with the same operator.
+fn peel_equals_abuffer_exactly(b: Backend, tris: Vec<GenTri>) -> Result<(), TestCaseError> {
+    let s = soup_scene(&tris);
+    let a = run(b, &s, Strategy::ABuffer);
+    let p = run(b, &s, Strategy::Peel { max_layers: None });
+    prop_assert_eq!(a.stats.fragments, p.stats.fragments);
+    prop_assert!(a.pixels == p.pixels, "max diff {}", max_diff(&a, &p));
+    Ok(())
+}
+
+/// 2a. Painter-triangle equals the A-buffer on parallel, depth-separated
+/// triangles (submitted in random order): the centroid order is then the
+/// per-pixel order. Over and under round differently: 1e-5 covers a dozen
+/// layers of f32 rounding.
+fn painter_triangle_exact_on_parallel_layers(
+    b: Backend,
+    mut tris: Vec<GenTri>,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    shuffle(&mut tris, seed);
+    let s = soup_scene(&tris);
+    let d = max_diff(
+        &run(b, &s, Strategy::ABuffer),
+        &run(b, &s, Strategy::PainterTriangle),
+    );
+    prop_assert!(d <= 1e-5, "max diff {d}");
+    Ok(())
+}
+
+/// 2b. Painter-object equals the A-buffer when objects are separated in
+/// depth: each object is a stack of triangles inside its own depth slab.
+fn painter_object_exact_on_depth_separated_objects(
+    b: Backend,
+    objects: Vec<Vec<GenTri>>,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    let mut order: Vec<usize> = (0..objects.len()).collect();
+    shuffle(&mut order, seed);
+    for (slot, &o) in order.iter().enumerate() {
+        // Object o occupies depths [-1.5 - o, -1.0 - o]: slabs do not overlap.
+        let tris = &objects[o];
+        if tris.is_empty() {
+            continue;
+        }
+        let mesh_first = s.meshes.len();
+        for (k, t) in tris.iter().enumerate() {
+            let z = -1.0 - o as f32 - 0.1 * k as f32;
+            let p = t.p.map(|v| Vec3::new(v.x / -v.z * -z, v.y / -v.z * -z, z));
+            push_triangle(&mut s, p, unlit(t.color, t.alpha));
+        }
+        // Merge this object's triangles into one mesh so painter-object sorts it as a whole.
+        let merged = merge(&s.meshes[mesh_first..]);
+        s.meshes.truncate(mesh_first);
+        s.meshes.push(oit::scene::Mesh {
+            name: format!("object {slot}"),
+            ..merged
+        });
+    }
+    prop_assume!(!s.meshes.is_empty());
+    let d = max_diff(
+        &run(b, &s, Strategy::ABuffer),
+        &run(b, &s, Strategy::PainterObject),
+    );
+    // Same reason as 2a.
+    prop_assert!(d <= 1e-5, "max diff {d}");
+    Ok(())
+}
+
+/// 3. The error of peel:K against the A-buffer never increases with K, per
+/// pixel and channel, and is zero once K reaches the depth complexity.
+/// The background is transparent black: then the missing part is
+/// `T_K * C_rest`, a product of non-increasing and non-negative terms
+/// (with a coloured background it need not be monotone).
+fn peel_error_never_increases_with_k(b: Backend, tris: Vec<GenTri>) -> Result<(), TestCaseError> {
+    let s = soup_scene(&tris);
+    let full = run(b, &s, Strategy::ABuffer);
+    let mut prev: Option<Vec<f32>> = None;
+    for k in 1..=full.stats.layers.max(1) + 1 {
+        let f = run(
+            b,
+            &s,
+            Strategy::Peel {
+                max_layers: Some(k),
+            },
+        );
+        let err: Vec<f32> = f
+            .pixels
+            .iter()
+            .flatten()
+            .zip(full.pixels.iter().flatten())
+            .map(|(a, b)| nan_is_infinite((a - b).abs()))
+            .collect();
+        if let Some(p) = &prev {
+            for (i, (e, q)) in err.iter().zip(p).enumerate() {
+                prop_assert!(e <= q, "K={k} value {i}: {e} > {q}");
+            }
+        }
+        if k >= full.stats.layers {
+            prop_assert!(
+                f.pixels == full.pixels,
+                "K={k} >= depth complexity {}",
+                full.stats.layers
+            );
+            prop_assert_eq!(f.stats.left_out, 0);
+        } else {
+            prop_assert!(f.stats.left_out > 0);
+        }
+        prev = Some(err);
+    }
+    Ok(())
+}
+
+/// 4a. Exact and linearised opacity agree to within C tau^2 for small
+/// optical depth. Per layer the opacities differ by at most tau^2/2 and
+/// the composite is 2-Lipschitz in each opacity for colours in [0, 1],
+/// so C = 1 with the sum of tau^2 over layers; 1e-6 for f32 rounding.
+fn exact_and_linear_agree_to_second_order(
+    b: Backend,
+    taus: Vec<f32>,
+    colors: Vec<(f32, f32, f32)>,
+) -> Result<(), TestCaseError> {
+    let s = slab_stack(&taus, &colors);
+    let e = render_on(
+        b,
+        &s,
+        &RenderOptions {
+            opacity: OpacityModel::Exact,
+            ..opts(Strategy::ABuffer, 4, 4)
+        },
+    );
+    let l = render_on(
+        b,
+        &s,
+        &RenderOptions {
+            opacity: OpacityModel::Linear,
+            ..opts(Strategy::ABuffer, 4, 4)
+        },
+    );
+    let bound: f32 = taus.iter().map(|t| t * t).sum::<f32>() + 1e-6;
+    prop_assert!(max_diff(&e, &l) <= bound, "{} > {bound}", max_diff(&e, &l));
+    Ok(())
+}
+
+/// 4b. For large optical depth the linearised result is never brighter
+/// than physically possible: no value above the largest source radiance
+/// or background, none negative (nor NaN).
+fn linear_never_brighter_than_its_sources(
+    b: Backend,
+    taus: Vec<f32>,
+    colors: Vec<(f32, f32, f32)>,
+) -> Result<(), TestCaseError> {
+    let s = slab_stack(&taus, &colors);
+    for strategy in [
+        Strategy::ABuffer,
+        Strategy::PainterTriangle,
+        Strategy::Peel { max_layers: None },
+    ] {
+        let o = RenderOptions {
+            opacity: OpacityModel::Linear,
+            background: [0.3, 0.3, 0.3, 1.0],
+            ..opts(strategy, 4, 4)
+        };
+        let f = render_on(b, &s, &o);
+        let max_source = colors
+            .iter()
+            .take(taus.len())
+            .fold(0.3f32, |m, c| m.max(c.0).max(c.1).max(c.2));
+        for p in &f.pixels {
+            for c in &p[..3] {
+                // A convex combination of the sources rounds by a few ulps.
+                prop_assert!(
+                    *c >= 0.0 && *c <= max_source * (1.0 + 1e-5),
+                    "{strategy}: {p:?} max source {max_source}"
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// 6. On a scene with nothing translucent every strategy gives the same
+/// image as a plain opaque z-buffer render (`zbuffer`), bit for bit,
+/// with no translucent fragment. (The storage figures are the CPU's
+/// layout: checked there only.)
+fn opaque_scene_is_the_same_for_every_strategy(
+    b: Backend,
+    tris: Vec<GenTri>,
+) -> Result<(), TestCaseError> {
+    let mut s = soup_scene(&tris);
+    for m in &mut s.materials {
+        m.alpha_mode = oit::scene::AlphaMode::Opaque;
+    }
+    let reference = run(b, &s, Strategy::ZBuffer);
+    let a = run(b, &s, Strategy::ABuffer);
+    prop_assert_eq!(a.stats.fragments, 0);
+    if b == Backend::Cpu {
+        prop_assert_eq!(reference.stats.peak_bytes, 0);
+        prop_assert_eq!(a.stats.peak_bytes, zero_list_bytes());
+    }
+    for strategy in Strategy::DEFAULT_SET.into_iter().chain([Strategy::Auto]) {
+        let f = run(b, &s, strategy);
+        prop_assert!(
+            f.pixels == reference.pixels,
+            "{strategy}: max diff {}",
+            max_diff(&f, &reference)
+        );
+        prop_assert_eq!(f.stats.fragments, 0);
+    }
+    Ok(())
+}
+
+fn rgb() -> impl proptest::strategy::Strategy<Value = (f32, f32, f32)> {
+    (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0)
+}
+
+prop_on_both_backends! {
+    cases(64, 64);
+    fn peel_equals_abuffer_exactly(tris in soup(12));
+    fn painter_triangle_exact_on_parallel_layers(tris in parallel_layers(12), seed in any::<u64>());
+    fn painter_object_exact_on_depth_separated_objects(objects in proptest::collection::vec(parallel_layers(4), 1..5), seed in any::<u64>());
+    fn peel_error_never_increases_with_k(tris in soup(10));
+    fn exact_and_linear_agree_to_second_order(taus in proptest::collection::vec(0.0f32..0.05, 1..8), colors in proptest::collection::vec(rgb(), 8));
+    fn linear_never_brighter_than_its_sources(taus in proptest::collection::vec(0.5f32..1e4, 1..8), colors in proptest::collection::vec(rgb(), 8));
+    fn opaque_scene_is_the_same_for_every_strategy(tris in soup(10));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
-    /// 1. Peeling until done equals the A-buffer bit for bit, coplanar and
-    /// duplicated triangles included: both composite the same fragments in
-    /// the same (depth, primitive id) order with the same operator.
-    #[test]
-    fn peel_equals_abuffer_exactly(tris in soup(12)) {
-        let s = soup_scene(&tris);
-        let a = run(&s, Strategy::ABuffer);
-        let p = run(&s, Strategy::Peel { max_layers: None });
-        prop_assert_eq!(a.stats.fragments, p.stats.fragments);
-        prop_assert!(a.pixels == p.pixels, "max diff {}", max_diff(&a, &p));
-    }
-
-    /// 2a. Painter-triangle equals the A-buffer on parallel, depth-separated
-    /// triangles (submitted in random order): the centroid order is then the
-    /// per-pixel order. Over and under round differently: 1e-5 covers a dozen
-    /// layers of f32 rounding.
-    #[test]
-    fn painter_triangle_exact_on_parallel_layers(mut tris in parallel_layers(12), seed in any::<u64>()) {
-        shuffle(&mut tris, seed);
-        let s = soup_scene(&tris);
-        let d = max_diff(&run(&s, Strategy::ABuffer), &run(&s, Strategy::PainterTriangle));
-        prop_assert!(d <= 1e-5, "max diff {d}");
-    }
-
-    /// 2b. Painter-object equals the A-buffer when objects are separated in
-    /// depth: each object is a stack of triangles inside its own depth slab.
-    #[test]
-    fn painter_object_exact_on_depth_separated_objects(objects in proptest::collection::vec(parallel_layers(4), 1..5), seed in any::<u64>()) {
-        let mut s = Scene { camera: Some(camera()), ..Scene::default() };
-        let mut order: Vec<usize> = (0..objects.len()).collect();
-        shuffle(&mut order, seed);
-        for (slot, &o) in order.iter().enumerate() {
-            // Object o occupies depths [-1.5 - o, -1.0 - o]: slabs do not overlap.
-            let tris = &objects[o];
-            if tris.is_empty() { continue; }
-            let mesh_first = s.meshes.len();
-            for (k, t) in tris.iter().enumerate() {
-                let z = -1.0 - o as f32 - 0.1 * k as f32;
-                let p = t.p.map(|v| Vec3::new(v.x / -v.z * -z, v.y / -v.z * -z, z));
-                push_triangle(&mut s, p, unlit(t.color, t.alpha));
-            }
-            // Merge this object's triangles into one mesh so painter-object sorts it as a whole.
-            let merged = merge(&s.meshes[mesh_first..]);
-            s.meshes.truncate(mesh_first);
-            s.meshes.push(oit::scene::Mesh { name: format!("object {slot}"), ..merged });
-        }
-        prop_assume!(!s.meshes.is_empty());
-        let d = max_diff(&run(&s, Strategy::ABuffer), &run(&s, Strategy::PainterObject));
-        // Same reason as 2a.
-        prop_assert!(d <= 1e-5, "max diff {d}");
-    }
-
-    /// 3. The error of peel:K against the A-buffer never increases with K, per
-    /// pixel and channel, and is zero once K reaches the depth complexity.
-    /// The background is transparent black: then the missing part is
-    /// `T_K * C_rest`, a product of non-increasing and non-negative terms
-    /// (with a coloured background it need not be monotone).
-    #[test]
-    fn peel_error_never_increases_with_k(tris in soup(10)) {
-        let s = soup_scene(&tris);
-        let full = run(&s, Strategy::ABuffer);
-        let mut prev: Option<Vec<f32>> = None;
-        for k in 1..=full.stats.layers.max(1) + 1 {
-            let f = run(&s, Strategy::Peel { max_layers: Some(k) });
-            let err: Vec<f32> = f.pixels.iter().flatten().zip(full.pixels.iter().flatten()).map(|(a, b)| (a - b).abs()).collect();
-            if let Some(p) = &prev {
-                for (i, (e, q)) in err.iter().zip(p).enumerate() {
-                    prop_assert!(e <= q, "K={k} value {i}: {e} > {q}");
-                }
-            }
-            if k >= full.stats.layers {
-                prop_assert!(f.pixels == full.pixels, "K={k} >= depth complexity {}", full.stats.layers);
-                prop_assert_eq!(f.stats.left_out, 0);
-            } else {
-                prop_assert!(f.stats.left_out > 0);
-            }
-            prev = Some(err);
-        }
-    }
-
-    /// 4a. Exact and linearised opacity agree to within C tau^2 for small
-    /// optical depth. Per layer the opacities differ by at most tau^2/2 and
-    /// the composite is 2-Lipschitz in each opacity for colours in [0, 1],
-    /// so C = 1 with the sum of tau^2 over layers; 1e-6 for f32 rounding.
-    #[test]
-    fn exact_and_linear_agree_to_second_order(taus in proptest::collection::vec(0.0f32..0.05, 1..8), colors in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0), 8)) {
-        let s = slab_stack(&taus, &colors);
-        let e = render(&s, &RenderOptions { opacity: OpacityModel::Exact, ..opts(Strategy::ABuffer, 4, 4) }).unwrap();
-        let l = render(&s, &RenderOptions { opacity: OpacityModel::Linear, ..opts(Strategy::ABuffer, 4, 4) }).unwrap();
-        let bound: f32 = taus.iter().map(|t| t * t).sum::<f32>() + 1e-6;
-        prop_assert!(max_diff(&e, &l) <= bound, "{} > {bound}", max_diff(&e, &l));
-    }
-
-    /// 4b. For large optical depth the linearised result is never brighter
-    /// than physically possible: no value above the largest source radiance
-    /// or background, none negative.
-    #[test]
-    fn linear_never_brighter_than_its_sources(taus in proptest::collection::vec(0.5f32..1e4, 1..8), colors in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0), 8)) {
-        let s = slab_stack(&taus, &colors);
-        for strategy in [Strategy::ABuffer, Strategy::PainterTriangle, Strategy::Peel { max_layers: None }] {
-            let f = render(&s, &RenderOptions { opacity: OpacityModel::Linear, background: [0.3, 0.3, 0.3, 1.0], ..opts(strategy, 4, 4) }).unwrap();
-            let max_source = colors.iter().take(taus.len()).fold(0.3f32, |m, c| m.max(c.0).max(c.1).max(c.2));
-            for p in &f.pixels {
-                for c in &p[..3] {
-                    // A convex combination of the sources rounds by a few ulps.
-                    prop_assert!(*c >= 0.0 && *c <= max_source * (1.0 + 1e-5), "{strategy}: {p:?} max source {max_source}");
-                }
-            }
-        }
-    }
-
     /// 5. Over (back to front) and under (front to back) of the same sorted
     /// list agree; 1e-5 covers 32 steps of f32 rounding in either order.
+    /// (The operators themselves: no back end.)
     #[test]
     fn over_and_under_agree(frags in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0), 0..32)) {
         let frags: Vec<Fragment> = frags.iter().enumerate().map(|(i, &(r, g, b, a))| Fragment {
@@ -183,25 +308,6 @@ proptest! {
         let h = front.iter().fold(Accum::CLEAR, under);
         prop_assert_eq!(h.color, Vec3::new(0.1, 0.2, 0.3));
         prop_assert_eq!(h.transmittance, Vec3::ZERO);
-    }
-
-    /// 6. On a scene with nothing translucent every strategy gives the same
-    /// image as a plain opaque z-buffer render (`zbuffer`), bit for bit,
-    /// with no translucent fragment.
-    #[test]
-    fn opaque_scene_is_the_same_for_every_strategy(tris in soup(10)) {
-        let mut s = soup_scene(&tris);
-        for m in &mut s.materials { m.alpha_mode = oit::scene::AlphaMode::Opaque; }
-        let reference = run(&s, Strategy::ZBuffer);
-        prop_assert_eq!(reference.stats.peak_bytes, 0);
-        let a = run(&s, Strategy::ABuffer);
-        prop_assert_eq!(a.stats.fragments, 0);
-        prop_assert_eq!(a.stats.peak_bytes, zero_list_bytes());
-        for strategy in Strategy::DEFAULT_SET {
-            let f = run(&s, strategy);
-            prop_assert!(f.pixels == reference.pixels, "{strategy}");
-            prop_assert_eq!(f.stats.fragments, 0);
-        }
     }
 }
 
@@ -244,8 +350,7 @@ fn slab_stack(taus: &[f32], colors: &[(f32, f32, f32)]) -> Scene {
 
 /// Both painters are wrong where geometry interpenetrates or overlaps
 /// cyclically, as in reality: no hidden per-pixel sort.
-#[test]
-fn painters_are_wrong_on_cyclic_overlap() {
+fn painters_are_wrong_on_cyclic_overlap(b: Backend) {
     let s = oit::scene::presets::build("cyclic").unwrap();
     let o = |strategy| RenderOptions {
         strategy,
@@ -253,9 +358,9 @@ fn painters_are_wrong_on_cyclic_overlap() {
         height: 96,
         ..RenderOptions::default()
     };
-    let truth = render(&s, &o(Strategy::ABuffer)).unwrap();
+    let truth = render_on(b, &s, &o(Strategy::ABuffer));
     for strategy in [Strategy::PainterObject, Strategy::PainterTriangle] {
-        let f = render(&s, &o(strategy)).unwrap();
+        let f = render_on(b, &s, &o(strategy));
         let wrong = f
             .pixels
             .iter()
@@ -263,7 +368,7 @@ fn painters_are_wrong_on_cyclic_overlap() {
             .filter(|(a, b)| {
                 a.iter()
                     .zip(b.iter())
-                    .any(|(x, y)| (x - y).abs() > 1.0 / 255.0)
+                    .any(|(x, y)| !((x - y).abs() <= 1.0 / 255.0))
             })
             .count();
         // Each strip lies wrongly over another somewhere: well over 1% of the image.
@@ -272,39 +377,56 @@ fn painters_are_wrong_on_cyclic_overlap() {
             "{strategy}: only {wrong} pixels differ"
         );
     }
-    let p = render(&s, &o(Strategy::Peel { max_layers: None })).unwrap();
-    assert!(p.pixels == truth.pixels);
+    let p = render_on(b, &s, &o(Strategy::Peel { max_layers: None }));
+    assert!(
+        p.pixels == truth.pixels,
+        "max diff {}",
+        max_diff(&p, &truth)
+    );
 }
 
 /// Coplanar layers: every strategy breaks the depth tie by primitive id the
-/// same way (lower id in front), so even the painters are exact here.
-#[test]
-fn coplanar_layers_tie_break_identically() {
-    let mut s = Scene {
-        camera: Some(camera()),
-        ..Scene::default()
+/// same way (lower id in front), so even the painters are exact here, and
+/// `peel:K` below the four layers is the A-buffer of the first K quads.
+fn coplanar_layers_tie_break_identically(b: Backend) {
+    let quads = |n: usize| {
+        let mut s = Scene {
+            camera: Some(camera()),
+            ..Scene::default()
+        };
+        for (i, c) in [Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE]
+            .into_iter()
+            .enumerate()
+            .take(n)
+        {
+            push_quad(&mut s, -2.0, 4.0, unlit(c, 0.3 + 0.1 * i as f32));
+        }
+        s
     };
-    for (i, c) in [Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE]
-        .into_iter()
-        .enumerate()
-    {
-        push_quad(&mut s, -2.0, 4.0, unlit(c, 0.3 + 0.1 * i as f32));
-    }
-    let truth = run(&s, Strategy::ABuffer);
-    for strategy in Strategy::DEFAULT_SET {
-        let f = run(&s, strategy);
-        let tol = if matches!(strategy, Strategy::Peel { max_layers: Some(k) } if k < 4) {
-            f32::INFINITY
-        } else {
-            1e-6
+    let s = quads(4);
+    let truth = run(b, &s, Strategy::ABuffer);
+    for strategy in Strategy::DEFAULT_SET.into_iter().chain([Strategy::Auto]) {
+        let f = run(b, &s, strategy);
+        let expect = match strategy {
+            Strategy::Peel {
+                max_layers: Some(k),
+            } if k < 4 => run(b, &quads(k as usize), Strategy::ABuffer),
+            _ => truth.clone(),
         };
         // Painters round differently (over vs under): 1e-6 for four layers.
-        assert!(
-            max_diff(&f, &truth) <= tol,
-            "{strategy}: {}",
-            max_diff(&f, &truth)
-        );
+        let d = max_diff(&f, &expect);
+        assert!(d <= 1e-6, "{} {strategy}: {d}", b.name());
     }
     // Red (prim 0, 1) is in front: the first layer's colour dominates.
     assert!(truth.pixels[0][0] > truth.pixels[0][1]);
+}
+
+/// The fixed-scene tests, as `scenes::cpu::..` and `scenes::gpu::..` (the
+/// properties above hold `cpu` and `gpu` at the top).
+mod scenes {
+    use super::*;
+    on_both_backends!(
+        painters_are_wrong_on_cyclic_overlap,
+        coplanar_layers_tie_break_identically,
+    );
 }

@@ -110,12 +110,19 @@ pub fn backend_ready(backend: Backend) -> bool {
 }
 
 fn gpu_ready() -> bool {
-    let why = gpu_missing_reason();
-    if let Some(why) = &why {
+    // Asked once per test binary, so the skip reason prints once.
+    static WHY: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    let why = WHY.get_or_init(|| {
+        let why = gpu_missing_reason();
+        if let Some(why) = &why {
+            eprintln!("skipping GPU tests: {why}");
+        }
+        why
+    });
+    if let Some(why) = why {
         if std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1") {
             panic!("OIT_REQUIRE_GPU=1 but {why}");
         }
-        eprintln!("skipping GPU test: {why}");
     }
     why.is_none()
 }
@@ -275,4 +282,40 @@ pub fn lod_probe(k: f32) -> Scene {
         Vec2::ZERO,
     ]);
     s
+}
+
+/// [`on_both_backends!`] for property tests: each
+/// `fn case(arg in strategy, ..)` names a function
+/// `case(backend, arg, ..) -> Result<(), TestCaseError>`, run by proptest as
+/// `cpu::case` with `$cpu` cases and `gpu::case` with `$gpu` cases (fewer
+/// where lavapipe is slow; the skip is decided before any case runs).
+#[macro_export]
+macro_rules! prop_on_both_backends {
+    (cases($cpu:expr, $gpu:expr); $(fn $case:ident($($arg:ident in $strategy:expr),+ $(,)?);)+) => {
+        mod cpu {
+            use super::*;
+            proptest::proptest! {
+                #![proptest_config(proptest::prelude::ProptestConfig::with_cases($cpu))]
+                $(#[test]
+                fn $case($($arg in $strategy),+) {
+                    super::$case(oit::Backend::Cpu, $($arg),+)?;
+                })+
+            }
+        }
+        mod gpu {
+            use super::*;
+            $(#[test]
+            fn $case() {
+                if !$crate::common::backend_ready(oit::Backend::Gpu) {
+                    return;
+                }
+                proptest::proptest!(
+                    proptest::prelude::ProptestConfig::with_cases($gpu),
+                    |($($arg in $strategy),+)| {
+                        super::$case(oit::Backend::Gpu, $($arg),+)?;
+                    }
+                );
+            })+
+        }
+    };
 }
