@@ -138,6 +138,13 @@ fn assert_close(what: &str, cpu: &Frame, gpu: &Frame) {
         d.rmse, d.bad_pixels, d.max
     );
     assert_eq!(gpu.count_invalid(), 0, "{what}: NaN or negative values");
+    // The reasons are the module doc's. Measured on lavapipe (llvmpipe,
+    // LLVM 15) over every case of this file at 128x128: RMSE at most
+    // 5.9e-4 (preset `spheres`, peel:2: a few pixels where two surfaces
+    // cross swap order), so 1e-3 is a margin of 1.7; at most 6 of 16384
+    // pixels (0.037%, preset `shading`, painter-object) above 1/255, so
+    // 0.1% is a margin of 2.7. A NaN difference fails both (NaN <= x is
+    // false; `diff` counts it as an infinite maximum).
     assert!(d.rmse <= 1e-3, "{what}: RMSE {:.3e} > 1e-3 ({d:?})", d.rmse);
     assert!(
         d.bad_pixels as f64 <= 0.001 * n as f64,
@@ -994,7 +1001,9 @@ fn wgsl_shading_conforms() {
     let out = conformance::run(g, &cases).expect("conformance kernel runs");
     // Bounds: ULP for the opacity functions (series and exp paths), relative
     // for BRDFs, whose pow/exp with large exponents amplify the GPU's
-    // few-ULP log2/exp2 errors (the exponent times 2^-22 or so).
+    // few-ULP log2/exp2 errors (the exponent times 2^-22 or so). Measured
+    // on lavapipe: at most 2 ULP (opacity), relative 1.7e-5 (specular),
+    // 2.8e-8 (terms), exactly 0 (diffuse, Fresnel, frames).
     let mut worst_ulp = 0u32;
     let mut worst_rel = 0f32;
     // GPUs may flush subnormal results to zero (Vulkan allows it; lavapipe
@@ -1091,7 +1100,8 @@ fn wgsl_shading_conforms() {
                     Vec3::new(c.d[0], c.d[1], c.d[2]),
                 );
                 let f = illumination::brdf(&m, Vec3::Z, Vec3::X, Vec3::Y, l, v);
-                // 1e-3 relative: shininess 2000 times a log2 error of ~2^-23 near 1.
+                // Diffuse: products and sums only, a few ulps (1e-5 is ~80);
+                // measured 0 on lavapipe.
                 check_rel(
                     format!("{} {l} {v} diffuse", m.name()),
                     [r0[0], r0[1], r0[2]],
@@ -1103,7 +1113,12 @@ fn wgsl_shading_conforms() {
                     format!("{} {l} {v} specular", m.name()),
                     [r1[0], r1[1], r1[2]],
                     f.specular.to_array(),
-                    1e-3,
+                    // pow with shininess up to 2000 times lavapipe's log2
+                    // error near 1: measured 1.7e-5 relative; 1e-4 is a
+                    // margin of 6 (was 1e-3). A GPU whose log2 is off by
+                    // 3 ulp (Vulkan's allowance) could need 2000 * 3 *
+                    // 2^-23 = 7e-4: raise it there, naming the GPU.
+                    1e-4,
                     &mut worst_rel,
                 );
             }
@@ -1116,13 +1131,18 @@ fn wgsl_shading_conforms() {
                     format!("terms {c:?}"),
                     [r0[0], r0[1], r0[2]],
                     [b, ga, ae],
-                    1e-5,
+                    // exp and pow of moderate arguments: a few ulps
+                    // relative. Measured 2.8e-8 on lavapipe; 1e-6 (8 ulps)
+                    // is a margin of 35 (was 1e-5).
+                    1e-6,
                     &mut worst_rel,
                 );
                 check_rel(
                     format!("fresnel {c:?}"),
                     [r1[0], r1[1], r1[2]],
                     fr.to_array(),
+                    // (1 - c)^5 by multiplication: a few ulps (1e-6 is 8);
+                    // measured 0 on lavapipe.
                     1e-6,
                     &mut worst_rel,
                 );
@@ -1132,6 +1152,8 @@ fn wgsl_shading_conforms() {
                 let t = interpolate::orthonormal_tangent(n);
                 let w = Vec3::new(c.b[0], c.b[1], c.b[2]);
                 let pn = interpolate::phong_normal(w, Vec3::X, Vec3::Y, n, Vec3::Z);
+                // Unit vectors from a cross product and a normalisation:
+                // a few ulps of 1 (1e-6 is 8); measured 0 on lavapipe.
                 for k in 0..3 {
                     assert!(
                         (r0[k] - t[k]).abs() <= 1e-6,
@@ -1246,9 +1268,10 @@ fn mip_level_follows_the_footprint_on_both_back_ends() {
         let lod = k.log2().clamp(0.0, 6.0);
         for (i, p) in f.pixels.iter().enumerate() {
             // f32 cross products, FMA contraction and the GPU's log2 (a few
-            // ulps): ~1e-6 in lod.
+            // ulps): ~1e-6 in lod; 1e-5 is a margin of 10 over that (was
+            // 1e-4). Measured: exactly 0 on lavapipe, every k.
             assert!(
-                (p[0] * 8.0 - lod).abs() < 1e-4,
+                (p[0] * 8.0 - lod).abs() <= 1e-5,
                 "k = {k}, pixel {i}: GPU lod {}, expected {lod}",
                 p[0] * 8.0
             );

@@ -117,9 +117,10 @@ fn mip_level_follows_the_screen_footprint() {
         let f = render(&lod_probe(k), &opts(Strategy::ABuffer, 64, 64)).unwrap();
         for (i, p) in f.pixels.iter().enumerate() {
             // f32 cross products and log2: ~1e-6; the blend of two levels
-            // adds an ulp of 1/8.
+            // adds an ulp of 1/8. 1e-5 is a margin of 10 over that (was
+            // 1e-4); measured: exactly 0, every k.
             assert!(
-                (p[0] * 8.0 - lod).abs() < 1e-4 && p[3] == 1.0,
+                (p[0] * 8.0 - lod).abs() <= 1e-5 && p[3] == 1.0,
                 "k = {k}, pixel {i}: lod {} (red {}), expected {lod}",
                 p[0] * 8.0,
                 p[0]

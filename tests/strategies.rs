@@ -69,8 +69,8 @@ fn peel_equals_abuffer_exactly(b: Backend, tris: Vec<GenTri>) -> Result<(), Test
 
 /// 2a. Painter-triangle equals the A-buffer on parallel, depth-separated
 /// triangles (submitted in random order): the centroid order is then the
-/// per-pixel order. Over and under round differently: 1e-5 covers a dozen
-/// layers of f32 rounding.
+/// per-pixel order. Over and under round differently, by at most an ulp of
+/// 1 per layer: 12 ulps for the dozen layers (`PAINTER_ROUNDING`).
 fn painter_triangle_exact_on_parallel_layers(
     b: Backend,
     mut tris: Vec<GenTri>,
@@ -82,9 +82,15 @@ fn painter_triangle_exact_on_parallel_layers(
         &run(b, &s, Strategy::ABuffer),
         &run(b, &s, Strategy::PainterTriangle),
     );
-    prop_assert!(d <= 1e-5, "max diff {d}");
+    prop_assert!(d <= PAINTER_ROUNDING, "max diff {d}");
     Ok(())
 }
+
+/// How far a painter (over, back to front) may round away from the A-buffer
+/// (under, front to back) on the generated stacks of at most 12 layers: an
+/// ulp of 1 per layer. Measured: 1.2e-7 (one ulp) at most over 64 cases
+/// of 2a and 2b each, CPU and lavapipe alike (was 1e-5, 84 times that).
+const PAINTER_ROUNDING: f32 = 12.0 * f32::EPSILON;
 
 /// 2b. Painter-object equals the A-buffer when objects are separated in
 /// depth: each object is a stack of triangles inside its own depth slab.
@@ -124,8 +130,7 @@ fn painter_object_exact_on_depth_separated_objects(
         &run(b, &s, Strategy::ABuffer),
         &run(b, &s, Strategy::PainterObject),
     );
-    // Same reason as 2a.
-    prop_assert!(d <= 1e-5, "max diff {d}");
+    prop_assert!(d <= PAINTER_ROUNDING, "max diff {d}");
     Ok(())
 }
 
@@ -177,6 +182,7 @@ fn peel_error_never_increases_with_k(b: Backend, tris: Vec<GenTri>) -> Result<()
 /// optical depth. Per layer the opacities differ by at most tau^2/2 and
 /// the composite is 2-Lipschitz in each opacity for colours in [0, 1],
 /// so C = 1 with the sum of tau^2 over layers; 1e-6 for f32 rounding.
+/// Measured: at most 0.57 of the tau^2 sum (CPU), 0.50 (lavapipe).
 fn exact_and_linear_agree_to_second_order(
     b: Backend,
     taus: Vec<f32>,
@@ -230,7 +236,9 @@ fn linear_never_brighter_than_its_sources(
             .fold(0.3f32, |m, c| m.max(c.0).max(c.1).max(c.2));
         for p in &f.pixels {
             for c in &p[..3] {
-                // A convex combination of the sources rounds by a few ulps.
+                // A convex combination of the sources rounds by a few ulps
+                // (1e-5 relative is ~80); measured: never above the
+                // largest source, CPU and lavapipe.
                 prop_assert!(
                     *c >= 0.0 && *c <= max_source * (1.0 + 1e-5),
                     "{strategy}: {p:?} max source {max_source}"
@@ -413,9 +421,11 @@ fn coplanar_layers_tie_break_identically(b: Backend) {
             } if k < 4 => run(b, &quads(k as usize), Strategy::ABuffer),
             _ => truth.clone(),
         };
-        // Painters round differently (over vs under): 1e-6 for four layers.
+        // Painters round differently (over vs under): an ulp of 1 per
+        // layer, 4 ulps. Measured: 3.0e-8 on the CPU and on lavapipe
+        // (was 1e-6).
         let d = max_diff(&f, &expect);
-        assert!(d <= 1e-6, "{} {strategy}: {d}", b.name());
+        assert!(d <= 4.0 * f32::EPSILON, "{} {strategy}: {d}", b.name());
     }
     // Red (prim 0, 1) is in front: the first layer's colour dominates.
     assert!(truth.pixels[0][0] > truth.pixels[0][1]);
