@@ -57,6 +57,7 @@ fn duck_loads_opaque_and_textured() {
     let mean = tex.texels.iter().copied().sum::<Vec4>() / tex.texels.len() as f32;
     assert!(mean.x > mean.z && mean.y > mean.z, "mean texel {mean}");
     let cam = scene.camera.expect("Duck has a perspective camera");
+    // The file's yfov to the 7 digits written here: 1e-6 is that rounding.
     assert!((cam.yfov - 0.660_592_6).abs() < 1e-6 && cam.znear == 1.0 && cam.zfar == 10000.0);
     assert!(scene.lights.is_empty());
     assert_eq!(report.degenerate_triangles_skipped, 0);
@@ -545,6 +546,8 @@ fn volume_and_transmission_map_to_absorption() {
     let m = &scene.materials[0];
     // -ln(0.5) / 2, -ln(1) / 2 = 0, and colour 0 -> 1e4 / 2.
     let want = Vec3::new(std::f32::consts::LN_2 / 2.0, 0.0, 5000.0);
+    // ln and a division in f32: an ulp of 0.35 (3e-8) each; 5000 must come
+    // out exact (its ulp is 5e-4, far above 1e-6).
     assert!(
         (m.absorption - want).abs().max_element() < 1e-6,
         "{}",
@@ -552,6 +555,7 @@ fn volume_and_transmission_map_to_absorption() {
     );
     assert_eq!(m.thickness, 0.3);
     assert_eq!(m.alpha_mode, AlphaMode::Blend);
+    // Two f32 roundings of 0.6: an ulp (6e-8) each; 1e-7 is under 2.
     assert!(
         (m.base_color.w - 0.8 * 0.75).abs() < 1e-7,
         "alpha times (1 - transmission)"
@@ -635,8 +639,10 @@ fn embedded_png_texture_is_decoded_to_linear() {
         (Wrap::ClampToEdge, Wrap::MirroredRepeat)
     );
     let top = t.texels[0];
-    // sRGB 188/255 -> 0.5029 linear; alpha stays 128/255.
-    assert!((top.x - 0.5029).abs() < 1e-3 && top.y == 0.0, "{top}");
+    // sRGB 188/255 -> 0.502886 linear (f64); alpha stays 128/255. Bounds:
+    // the decoder's f32 pow, a few ulps (1e-5 is ~170); alpha is one f32
+    // division, under an ulp (1e-6 is ~17).
+    assert!((top.x - 0.502_886).abs() < 1e-5 && top.y == 0.0, "{top}");
     assert!((top.w - 128.0 / 255.0).abs() < 1e-6, "{top}");
     assert_eq!(t.texels[1], Vec4::ONE);
     assert!(

@@ -1009,6 +1009,11 @@ fn wgsl_shading_conforms() {
     // GPUs may flush subnormal results to zero (Vulkan allows it; lavapipe
     // does): a difference below f32::MIN_POSITIVE counts as equal.
     let check_ulp = |what: String, got: f32, want: f32, bound: u32, worst: &mut u32| {
+        // Two NaN with the same bits would be 0 ULP apart: none is allowed.
+        assert!(
+            !got.is_nan() && !want.is_nan(),
+            "{what}: GPU {got}, CPU {want}"
+        );
         let u = if (got - want).abs() < f32::MIN_POSITIVE {
             0
         } else {
