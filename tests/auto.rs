@@ -12,14 +12,16 @@ proptest! {
 
     /// Auto is never less exact than the A-buffer. It may pick a painter
     /// only where the painter's order was checked exact at every pixel; over
-    /// and under then round differently, by at most 1e-5 for a dozen layers.
+    /// and under then round differently, by at most an ulp of 1 per layer
+    /// of the frame's depth complexity (was 1e-5; measured: 6e-8 at most).
     #[test]
     fn auto_equals_abuffer(tris in soup(12)) {
         let s = soup_scene(&tris);
         let a = render(&s, &opts(Strategy::ABuffer, 24, 24)).unwrap();
         let f = render(&s, &opts(Strategy::Auto, 24, 24)).unwrap();
         let choice = f.auto.clone().unwrap();
-        prop_assert!(max_diff(&a, &f) <= 1e-5, "{} ({}): {}", choice.chosen, choice.explain, max_diff(&a, &f));
+        let bound = a.stats.layers.max(1) as f32 * f32::EPSILON;
+        prop_assert!(max_diff(&a, &f) <= bound, "{} ({}): {} > {bound}", choice.chosen, choice.explain, max_diff(&a, &f));
         prop_assert_eq!(f.stats.left_out, 0);
     }
 }
@@ -164,9 +166,12 @@ fn gpu_auto_matches_gpu_abuffer() {
         };
         let a = g.render(&s, &o(Strategy::ABuffer)).unwrap();
         let f = g.render(&s, &o(Strategy::Auto)).unwrap();
-        // Painters round differently from the A-buffer (over vs under): 1e-5.
+        // Painters round differently from the A-buffer (over vs under): an
+        // ulp of 1 per layer (was 1e-5). Measured on lavapipe: 6e-8
+        // (`stack`), 0 (`cyclic`, `spheres`).
+        let bound = a.stats.layers.max(1) as f32 * f32::EPSILON;
         assert!(
-            max_diff(&a, &f) <= 1e-5,
+            max_diff(&a, &f) <= bound,
             "{spec}: {:?} {}",
             f.auto,
             max_diff(&a, &f)

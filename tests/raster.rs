@@ -346,6 +346,8 @@ fn floor_coverage(n: usize, jitter: &[(f32, f32)], diag: &[bool], eye_y: f32) ->
             let layers = if a == 0.0 {
                 0
             } else if (a - 0.5).abs() < 1e-6 {
+                // One layer gives alpha 0.5 (exactly, up to an ulp), two
+                // give 0.75: 1e-6 only separates them.
                 1
             } else {
                 2
@@ -358,6 +360,8 @@ fn floor_coverage(n: usize, jitter: &[(f32, f32)], diag: &[bool], eye_y: f32) ->
             );
             let p = inv.project_point3(ndc.extend(0.5));
             let d = (p - cam.eye).normalize();
+            // Rays at or above the horizon never meet the floor (and those
+            // within 1e-3 of it meet it past its far edge): not checked.
             if d.y >= -1e-3 {
                 continue;
             }
