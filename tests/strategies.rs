@@ -55,7 +55,7 @@ fn shuffle<T>(v: &mut [T], seed: u64) {
     }
 }
 
-/// 1. Peeling until done equals the A-buffer bit for bit, coplanar and
+/// Property 1: Peeling until done equals the A-buffer bit for bit, coplanar and
 /// duplicated triangles included: both composite the same fragments in
 /// the same (depth, primitive id) order with the same operator.
 fn peel_equals_abuffer_exactly(b: Backend, tris: Vec<GenTri>) -> Result<(), TestCaseError> {
@@ -67,7 +67,7 @@ fn peel_equals_abuffer_exactly(b: Backend, tris: Vec<GenTri>) -> Result<(), Test
     Ok(())
 }
 
-/// 2a. Painter-triangle equals the A-buffer on parallel, depth-separated
+/// Property 2a: Painter-triangle equals the A-buffer on parallel, depth-separated
 /// triangles (submitted in random order): the centroid order is then the
 /// per-pixel order. Over and under round differently, by at most an ulp of
 /// 1 per layer: 12 ulps for the dozen layers (`PAINTER_ROUNDING`).
@@ -92,7 +92,7 @@ fn painter_triangle_exact_on_parallel_layers(
 /// of 2a and 2b each, CPU and lavapipe alike (was 1e-5, 84 times that).
 const PAINTER_ROUNDING: f32 = 12.0 * f32::EPSILON;
 
-/// 2b. Painter-object equals the A-buffer when objects are separated in
+/// Property 2b: Painter-object equals the A-buffer when objects are separated in
 /// depth: each object is a stack of triangles inside its own depth slab.
 fn painter_object_exact_on_depth_separated_objects(
     b: Backend,
@@ -134,7 +134,7 @@ fn painter_object_exact_on_depth_separated_objects(
     Ok(())
 }
 
-/// 3. The error of peel:K against the A-buffer never increases with K, per
+/// Property 3: The error of peel:K against the A-buffer never increases with K, per
 /// pixel and channel, and is zero once K reaches the depth complexity.
 /// The background is transparent black: then the missing part is
 /// `T_K * C_rest`, a product of non-increasing and non-negative terms
@@ -178,7 +178,7 @@ fn peel_error_never_increases_with_k(b: Backend, tris: Vec<GenTri>) -> Result<()
     Ok(())
 }
 
-/// 4a. Exact and linearised opacity agree to within C tau^2 for small
+/// Property 4a: Exact and linearised opacity agree to within C tau^2 for small
 /// optical depth. Per layer the opacities differ by at most tau^2/2 and
 /// the composite is 2-Lipschitz in each opacity for colours in [0, 1],
 /// so C = 1 with the sum of tau^2 over layers; 1e-6 for f32 rounding.
@@ -210,7 +210,7 @@ fn exact_and_linear_agree_to_second_order(
     Ok(())
 }
 
-/// 4b. For large optical depth the linearised result is never brighter
+/// Property 4b: For large optical depth the linearised result is never brighter
 /// than physically possible: no value above the largest source radiance
 /// or background, none negative (nor NaN).
 fn linear_never_brighter_than_its_sources(
@@ -249,7 +249,7 @@ fn linear_never_brighter_than_its_sources(
     Ok(())
 }
 
-/// 6. On a scene with nothing translucent every strategy gives the same
+/// Property 6: On a scene with nothing translucent every strategy gives the same
 /// image as a plain opaque z-buffer render (`zbuffer`), bit for bit,
 /// with no translucent fragment. (The storage figures are the CPU's
 /// layout: checked there only.)
@@ -298,7 +298,7 @@ prop_on_both_backends! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
-    /// 5. Over (back to front) and under (front to back) of the same sorted
+    /// Property 5: Over (back to front) and under (front to back) of the same sorted
     /// list agree; 1e-5 covers 32 steps of f32 rounding in either order.
     /// (The operators themselves: no back end.)
     #[test]
@@ -376,7 +376,7 @@ fn painters_are_wrong_on_cyclic_overlap(b: Backend) {
             .filter(|(a, b)| {
                 a.iter()
                     .zip(b.iter())
-                    .any(|(x, y)| !((x - y).abs() <= 1.0 / 255.0))
+                    .any(|(x, y)| nan_is_infinite((x - y).abs()) > 1.0 / 255.0)
             })
             .count();
         // Each strip lies wrongly over another somewhere: well over 1% of the image.
