@@ -189,22 +189,14 @@ fn exact_and_linear_agree_to_second_order(
     colors: Vec<(f32, f32, f32)>,
 ) -> Result<(), TestCaseError> {
     let s = slab_stack(&taus, &colors);
-    let e = render_on(
-        b,
-        &s,
-        &RenderOptions {
-            opacity: OpacityModel::Exact,
+    let with = |opacity| {
+        let o = RenderOptions {
+            opacity,
             ..opts(Strategy::ABuffer, 4, 4)
-        },
-    );
-    let l = render_on(
-        b,
-        &s,
-        &RenderOptions {
-            opacity: OpacityModel::Linear,
-            ..opts(Strategy::ABuffer, 4, 4)
-        },
-    );
+        };
+        render_on(b, &s, &o)
+    };
+    let (e, l) = (with(OpacityModel::Exact), with(OpacityModel::Linear));
     let bound: f32 = taus.iter().map(|t| t * t).sum::<f32>() + 1e-6;
     prop_assert!(max_diff(&e, &l) <= bound, "{} > {bound}", max_diff(&e, &l));
     Ok(())
