@@ -1,4 +1,7 @@
-//! Scene builders shared by the integration tests.
+//! Scene builders and back-end helpers shared by the integration tests: a
+//! test written once over the back end (`on_both_backends!`,
+//! `prop_on_both_backends!`) skips its GPU instance with a printed reason
+//! when no adapter exists, unless `OIT_REQUIRE_GPU=1`.
 #![allow(dead_code)]
 
 use glam::{Vec2, Vec3};
@@ -115,7 +118,10 @@ fn gpu_ready() -> bool {
     let why = WHY.get_or_init(|| {
         let why = gpu_missing_reason();
         if let Some(why) = &why {
-            eprintln!("skipping GPU tests: {why}");
+            // Straight to stderr: libtest captures `eprintln!` of passing
+            // tests, and a skip must be seen.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "skipping GPU tests: {why}");
         }
         why
     });
