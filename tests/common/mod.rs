@@ -1,9 +1,12 @@
-//! Scene builders shared by the integration tests.
+//! Scene builders and back-end helpers shared by the integration tests: a
+//! test written once over the back end (`on_both_backends!`,
+//! `prop_on_both_backends!`) skips its GPU instance with a printed reason
+//! when no adapter exists, unless `OIT_REQUIRE_GPU=1`.
 #![allow(dead_code)]
 
 use glam::{Vec2, Vec3};
 use oit::scene::{AlphaMode, Camera, Material, Mesh, Scene, ShadingMode};
-use oit::{Frame, RenderOptions, Strategy as Composite};
+use oit::{Backend, Frame, RenderOptions, Strategy as Composite};
 use proptest::prelude::*;
 
 /// A camera at the origin looking down -Z with a 90 degree field of view:
@@ -76,14 +79,101 @@ pub fn opts(strategy: Composite, w: u32, h: u32) -> RenderOptions {
     }
 }
 
-/// Largest absolute difference between two frames.
+/// Largest absolute difference between two frames; a NaN on either side
+/// counts as an infinite difference (`f32::max` alone would drop it, and
+/// two NaN would compare as equal).
 pub fn max_diff(a: &Frame, b: &Frame) -> f32 {
+    assert_eq!((a.width, a.height), (b.width, b.height), "frame sizes");
     a.pixels
         .iter()
         .flatten()
         .zip(b.pixels.iter().flatten())
-        .map(|(x, y)| (x - y).abs())
+        .map(|(x, y)| nan_is_infinite((x - y).abs()))
         .fold(0.0, f32::max)
+}
+
+/// `d`, or `+inf` where `d` is NaN: for maxima of differences.
+pub fn nan_is_infinite(d: f32) -> f32 {
+    if d.is_nan() {
+        f32::INFINITY
+    } else {
+        d
+    }
+}
+
+/// Whether tests on `backend` can run here. The CPU always can; the GPU
+/// when an adapter exists. Without one the GPU test prints why and
+/// passes as a skip, unless `OIT_REQUIRE_GPU=1` (CI, where lavapipe is
+/// installed), which turns the skip into a failure.
+pub fn backend_ready(backend: Backend) -> bool {
+    match backend {
+        Backend::Cpu => true,
+        _ => gpu_ready(),
+    }
+}
+
+fn gpu_ready() -> bool {
+    // Asked once per test binary, so the skip reason prints once.
+    static WHY: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    let why = WHY.get_or_init(|| {
+        let why = gpu_missing_reason();
+        if let Some(why) = &why {
+            // Straight to stderr: libtest captures `eprintln!` of passing
+            // tests, and a skip must be seen.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "skipping GPU tests: {why}");
+        }
+        why
+    });
+    if let Some(why) = why {
+        if std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+            panic!("OIT_REQUIRE_GPU=1 but {why}");
+        }
+    }
+    why.is_none()
+}
+
+#[cfg(feature = "gpu")]
+fn gpu_missing_reason() -> Option<String> {
+    oit::shared_gpu().err().map(|e| e.to_string())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_missing_reason() -> Option<String> {
+    Some("built without the `gpu` feature".into())
+}
+
+/// Renders `scene` with `o` on `backend`, panicking with the back end and
+/// strategy on an error (the tests render only valid scenes).
+pub fn render_on(backend: Backend, scene: &Scene, o: &RenderOptions) -> Frame {
+    let o = RenderOptions {
+        backend,
+        ..o.clone()
+    };
+    oit::render(scene, &o).unwrap_or_else(|e| panic!("{} {}: {e}", backend.name(), o.strategy))
+}
+
+/// Instantiates each `fn case(backend: Backend)` named as two tests,
+/// `cpu::case` and `gpu::case` (vello's `property.rs` pattern); the GPU
+/// one skips as [`backend_ready`] says.
+#[macro_export]
+macro_rules! on_both_backends {
+    ($($case:ident),+ $(,)?) => {
+        mod cpu {
+            $(#[test]
+            fn $case() {
+                super::$case(oit::Backend::Cpu)
+            })+
+        }
+        mod gpu {
+            $(#[test]
+            fn $case() {
+                if $crate::common::backend_ready(oit::Backend::Gpu) {
+                    super::$case(oit::Backend::Gpu)
+                }
+            })+
+        }
+    };
 }
 
 /// A generated triangle: corners in view space in front of the camera,
@@ -198,4 +288,40 @@ pub fn lod_probe(k: f32) -> Scene {
         Vec2::ZERO,
     ]);
     s
+}
+
+/// [`on_both_backends!`] for property tests: each
+/// `fn case(arg in strategy, ..)` names a function
+/// `case(backend, arg, ..) -> Result<(), TestCaseError>`, run by proptest as
+/// `cpu::case` with `$cpu` cases and `gpu::case` with `$gpu` cases (fewer
+/// where lavapipe is slow; the skip is decided before any case runs).
+#[macro_export]
+macro_rules! prop_on_both_backends {
+    (cases($cpu:expr, $gpu:expr); $(fn $case:ident($($arg:ident in $strategy:expr),+ $(,)?);)+) => {
+        mod cpu {
+            use super::*;
+            proptest::proptest! {
+                #![proptest_config(proptest::prelude::ProptestConfig::with_cases($cpu))]
+                $(#[test]
+                fn $case($($arg in $strategy),+) {
+                    super::$case(oit::Backend::Cpu, $($arg),+)?;
+                })+
+            }
+        }
+        mod gpu {
+            use super::*;
+            $(#[test]
+            fn $case() {
+                if !$crate::common::backend_ready(oit::Backend::Gpu) {
+                    return;
+                }
+                proptest::proptest!(
+                    proptest::prelude::ProptestConfig::with_cases($gpu),
+                    |($($arg in $strategy),+)| {
+                        super::$case(oit::Backend::Gpu, $($arg),+)?;
+                    }
+                );
+            })+
+        }
+    };
 }
