@@ -5,20 +5,30 @@
 mod common;
 use common::*;
 use glam::Vec3;
+use oit::strategy::ExactWhen;
 use oit::{Backend, OpacityModel, Scene, Strategy};
 
-/// Every strategy that composites translucency, on both back ends
-/// (`auto` plans one of them; `zbuffer` refuses translucency).
-const ALL: [Strategy; 6] = [
-    Strategy::ABuffer,
-    Strategy::PainterObject,
-    Strategy::PainterTriangle,
-    Strategy::Peel { max_layers: None },
-    Strategy::Peel {
-        max_layers: Some(1000),
-    },
-    Strategy::Auto,
-];
+/// Every strategy of the table that claims exactness on these scenes, on
+/// both back ends: always exact (the A-buffer, `auto`), exact within its
+/// budget (each knob turned past the deepest stack here, 100 layers, and
+/// without a cap), and exact when its order is the depth order (the
+/// painters: these are parallel quads facing the camera). Not `zbuffer`
+/// (it refuses translucency) nor an approximation.
+fn all() -> Vec<Strategy> {
+    oit::strategy::TABLE
+        .iter()
+        .flat_map(|e| {
+            let bare: Strategy = e.name.parse().unwrap();
+            match e.exact {
+                ExactWhen::Always | ExactWhen::WhenOrdered => vec![bare],
+                ExactWhen::WithinBudget(_) => {
+                    vec![bare, e.knob.expect("a budgeted strategy has a knob")(1000)]
+                }
+                _ => vec![],
+            }
+        })
+        .collect()
+}
 
 /// The opacity of a plain layer of surface alpha `a` under `model`, in f64:
 /// `a` itself for the exact model, its optical depth `-ln(1 - a)` clamped
@@ -59,7 +69,7 @@ fn n_full_screen_layers_cover_one_minus_one_minus_a_to_the_n(backend: Backend) {
                     opacity: model,
                     ..opts(Strategy::ABuffer, 16, 16)
                 };
-                for st in ALL {
+                for st in all() {
                     if slow_on_lavapipe(backend, st, model, n, a) {
                         continue;
                     }
@@ -109,7 +119,7 @@ fn red_over_green_over_blue(backend: Backend) {
     for model in OpacityModel::ALL {
         let a = layer_opacity(model, 0.45);
         let expect = [a, (1.0 - a) * a, (1.0 - a) * (1.0 - a), 1.0];
-        for st in ALL {
+        for st in all() {
             let o = oit::RenderOptions {
                 opacity: model,
                 background: [0.0, 0.0, 1.0, 1.0],
@@ -150,7 +160,7 @@ fn opaque_front_surface_hides_everything_behind(backend: Backend) {
     let mut front = unlit(Vec3::new(0.2, 0.4, 0.6), 1.0);
     front.alpha_mode = oit::scene::AlphaMode::Opaque;
     push_quad(&mut s, -1.0, 3.0, front);
-    for st in ALL.into_iter().chain([Strategy::ZBuffer]) {
+    for st in all().into_iter().chain([Strategy::ZBuffer]) {
         let f = render_on(backend, &s, &opts(st, 8, 8));
         for p in &f.pixels {
             assert_eq!(*p, [0.2, 0.4, 0.6, 1.0], "{} {st}", backend.name());
