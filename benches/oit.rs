@@ -101,16 +101,12 @@ fn strategies(c: &mut Criterion) {
     let renderer = oit::cpu::CpuRenderer::new(None).unwrap();
     let mut g = c.benchmark_group("frame/spheres:count=27 256x256");
     g.sample_size(20);
-    for strategy in [
-        Strategy::ABuffer,
-        Strategy::PainterObject,
-        Strategy::PainterTriangle,
-        Strategy::Peel { max_layers: None },
-        Strategy::Peel {
-            max_layers: Some(4),
-        },
-        Strategy::Auto,
-    ] {
+    // Every strategy of the table's checks but the z-buffer (which
+    // refuses this scene), with peeling capped at 2 as well as unlimited.
+    for strategy in Strategy::EVERY_KIND
+        .into_iter()
+        .filter(|s| *s != Strategy::ZBuffer)
+    {
         let opts = RenderOptions {
             strategy,
             width: 256,
