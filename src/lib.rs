@@ -30,7 +30,9 @@ pub mod gpu;
 pub mod options;
 pub mod scene;
 pub mod shading;
-pub mod stability;
+/// The extreme suite, kept at the crate root for the CLI and the tests (it
+/// lives with the other studies, in [`compare::stability`]).
+pub use compare::stability;
 
 pub use error::{Error, Result};
 

@@ -14,12 +14,16 @@
 //! 4. **Layout.** The map keeps the frame's pixels one to one at the top
 //!    left; a legend strip of [`legend_height`] rows sits below it: a
 //!    gradient bar, ticks at 0, half and full scale, and their labels in the
-//!    built-in [`font`](super::font). The image is widened (with the legend
-//!    background) when the frame is too narrow for the labels; see
-//!    [`error_map_size`]. Text and strip grow with wide frames so that they
-//!    stay readable.
+//!    bundled font (DejaVu Sans, drawn through `ab_glyph`, [`super::text`]).
+//!    The image is widened (with the legend background) when the frame is
+//!    too narrow for the labels; see [`error_map_size`]. Text and strip grow
+//!    with wide frames so that they stay readable.
+//! 5. **Without the `plots` feature** (no font in the build) the labels are
+//!    left out; bar and ticks stay, and the full-scale tick is the run's
+//!    `max_abs` in `report.json` (unless a scale was given).
 
-use super::font;
+#[cfg(feature = "plots")]
+use super::text;
 use super::metrics::{check_same_size, pixel_error};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
@@ -59,6 +63,10 @@ const MARGIN: u32 = 4;
 const BAR_HEIGHT: u32 = 10;
 const TICK_LENGTH: u32 = 2;
 const LABEL_GAP: u32 = 2;
+/// Line height of the labels at text scale 1, pixels.
+const LABEL_HEIGHT: u32 = 11;
+/// Least gap between two labels at text scale 1, pixels.
+const LABEL_SPACING: i64 = 6;
 
 /// The viridis colour of `t` in [0, 1] (clamped; NaN gives the bottom colour).
 pub fn viridis(t: f32) -> [u8; 3] {
@@ -88,7 +96,7 @@ fn text_scale(width: u32) -> u32 {
 
 /// Rows of the legend strip below a map of a frame `width` pixels wide.
 pub fn legend_height(width: u32) -> u32 {
-    (2 * MARGIN + BAR_HEIGHT + TICK_LENGTH + LABEL_GAP + font::GLYPH_HEIGHT) * text_scale(width)
+    (2 * MARGIN + BAR_HEIGHT + TICK_LENGTH + LABEL_GAP + LABEL_HEIGHT) * text_scale(width)
 }
 
 /// Size of the error map of a `width` x `height` frame: at least the frame's
@@ -143,12 +151,12 @@ pub fn error_map(test: &Frame, reference: &Frame, scale: Option<f32>) -> Result<
         };
         img.put_pixel(i as u32 % w, i as u32 / w, colour);
     }
-    draw_legend(&mut img, h, text_scale(w), max);
+    draw_legend(&mut img, h, text_scale(w), max)?;
     Ok(img)
 }
 
 /// Draws the legend strip, whose top row is `top`, for a scale of `max`.
-fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
+fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) -> Result<()> {
     let (m, s64) = (i64::from(MARGIN * s), i64::from(s));
     let x0 = m;
     let x1 = i64::from(img.width()) - m;
@@ -157,7 +165,7 @@ fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
     let span = (x1 - x0 - 1).max(1);
     for x in x0..x1 {
         let [r, g, b] = viridis((x - x0) as f32 / span as f32);
-        font::fill_rect(img, x, bar_top, 1, bar_h, Rgba([r, g, b, 255]));
+        fill_rect(img, x, bar_top, 1, bar_h, Rgba([r, g, b, 255]));
     }
 
     let tick_top = bar_top + bar_h;
@@ -174,9 +182,9 @@ fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
     let mut placed: Vec<(i64, i64)> = Vec::new();
     for (f, label) in ticks {
         let x = tick_x(f);
-        let tw = i64::from(font::text_width(&label, s));
+        let tw = i64::from(label_width(&label, s)?);
         let lx = (x - tw / 2).clamp(x0, (x1 - tw).max(x0));
-        let gap = i64::from(font::ADVANCE * s);
+        let gap = LABEL_SPACING * s64;
         if placed
             .iter()
             .any(|&(a, b)| lx < b + gap && a < lx + tw + gap)
@@ -184,7 +192,7 @@ fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
             continue;
         }
         placed.push((lx, lx + tw));
-        font::fill_rect(
+        fill_rect(
             img,
             (x - s64 / 2).clamp(x0, (x1 - s64).max(x0)),
             tick_top,
@@ -192,6 +200,44 @@ fn draw_legend(img: &mut RgbaImage, top: u32, s: u32, max: f64) {
             i64::from(TICK_LENGTH * s),
             LEGEND_TEXT,
         );
-        font::draw_text(img, lx, label_top, &label, s, LEGEND_TEXT);
+        draw_label(img, lx, label_top, &label, s)?;
+    }
+    Ok(())
+}
+
+/// Width of a label at text scale `s`.
+#[cfg(feature = "plots")]
+fn label_width(label: &str, s: u32) -> Result<u32> {
+    text::text_width(label, (LABEL_HEIGHT * s) as f32)
+}
+
+/// Draws a label with its top left at (`x`, `y`) at text scale `s`.
+#[cfg(feature = "plots")]
+fn draw_label(img: &mut RgbaImage, x: i64, y: i64, label: &str, s: u32) -> Result<()> {
+    text::draw_text(img, x, y, label, (LABEL_HEIGHT * s) as f32, LEGEND_TEXT)
+}
+
+/// Without a font, labels take no room (rule 5).
+#[cfg(not(feature = "plots"))]
+fn label_width(_label: &str, _s: u32) -> Result<u32> {
+    Ok(0)
+}
+
+/// Without a font, labels are left out (rule 5).
+#[cfg(not(feature = "plots"))]
+fn draw_label(_img: &mut RgbaImage, _x: i64, _y: i64, _label: &str, _s: u32) -> Result<()> {
+    Ok(())
+}
+
+/// Fills the `w` x `h` rectangle at (`x`, `y`), clipped to `img`.
+fn fill_rect(img: &mut RgbaImage, x: i64, y: i64, w: i64, h: i64, colour: Rgba<u8>) {
+    let x0 = x.max(0);
+    let y0 = y.max(0);
+    let x1 = (x + w).min(i64::from(img.width()));
+    let y1 = (y + h).min(i64::from(img.height()));
+    for py in y0..y1 {
+        for px in x0..x1 {
+            img.put_pixel(px as u32, py as u32, colour);
+        }
     }
 }

@@ -25,7 +25,10 @@
 //!    (the frame as seen over black) encoded to sRGB. A non-finite test value
 //!    enters it as the complement of the reference value, so that it shows as
 //!    an error. The value reported is the mean of FLIP's error map, in
-//!    [0, 1], 0 for identical images, at [`FLIP_PIXELS_PER_DEGREE`].
+//!    [0, 1], 0 for identical images, at `FLIP_PIXELS_PER_DEGREE`. FLIP is
+//!    the `flip` cargo feature (on by default): built without it,
+//!    [`ErrorStats::flip`] is `None` and the files leave it out, never a
+//!    made-up number.
 //!
 //! Rejected alternative: `image-compare`'s SSIM on luminance, which is blind
 //! to a hue error of equal luminance (red behind blue against blue behind
@@ -38,6 +41,7 @@ use crate::frame::{linear_to_srgb, Frame};
 /// 8-bit channel.
 pub const BAD_PIXEL_THRESHOLD: f64 = 1.0 / 255.0;
 
+#[cfg(feature = "flip")]
 /// Observer resolution for FLIP: FLIP's default, a 0.7 m viewing distance
 /// from a 0.7 m wide 4K monitor (67 pixels per degree).
 pub const FLIP_PIXELS_PER_DEGREE: f32 = nv_flip::DEFAULT_PIXELS_PER_DEGREE;
@@ -54,8 +58,9 @@ pub struct ErrorStats {
     pub psnr_db: Option<f64>,
     /// Pixels whose largest channel error exceeds [`BAD_PIXEL_THRESHOLD`].
     pub bad_pixels: u64,
-    /// Mean FLIP error in [0, 1] (0: indistinguishable).
-    pub flip: f64,
+    /// Mean FLIP error in [0, 1] (0: indistinguishable); `None` when the
+    /// crate is built without the `flip` feature.
+    pub flip: Option<f64>,
     /// Mean absolute error over all channel values.
     pub mean_abs: f64,
     /// Channel values of the test frame that are NaN or infinite.
@@ -166,8 +171,18 @@ pub fn compare(test: &Frame, reference: &Frame) -> Result<ErrorStats> {
     })
 }
 
+/// Whether this build measures FLIP (the `flip` feature).
+pub const MEASURES_FLIP: bool = cfg!(feature = "flip");
+
+/// Without the `flip` feature there is no FLIP to measure.
+#[cfg(not(feature = "flip"))]
+fn flip_mean(_test: &Frame, _reference: &Frame) -> Option<f64> {
+    None
+}
+
 /// Mean FLIP error of two frames already checked to have the same size.
-fn flip_mean(test: &Frame, reference: &Frame) -> f64 {
+#[cfg(feature = "flip")]
+fn flip_mean(test: &Frame, reference: &Frame) -> Option<f64> {
     let encode = |v: f32| (linear_to_srgb(v) * 255.0 + 0.5) as u8;
     let mut ref_rgb = Vec::with_capacity(reference.pixels.len() * 3);
     let mut test_rgb = Vec::with_capacity(test.pixels.len() * 3);
@@ -194,5 +209,5 @@ fn flip_mean(test: &Frame, reference: &Frame) -> f64 {
         .iter()
         .map(|&v| if v.is_finite() { f64::from(v) } else { 1.0 })
         .sum();
-    sum / values.len() as f64
+    Some(sum / values.len() as f64)
 }

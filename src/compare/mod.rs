@@ -22,16 +22,26 @@
 //!    other error ends the comparison.
 //! 3. Labels must give distinct file names, none of them `reference`.
 //!
-//! Error against run time, every strategy and knob timed: [`sweep`]; how
-//! each strategy's cost grows with the work: [`scale`]; their plots: [`plot`].
+//! The studies: error against run time, every strategy and knob timed:
+//! [`sweep`]; how each strategy's cost grows with the work: [`scale`]; the
+//! extreme suite against closed forms: [`stability`]. Sweep and scale fill
+//! in one skeleton, [`study`] (timing, medians, skips, CSV, files), and
+//! describe their plots as plain data series ([`series`]), which `plot`
+//! draws (`plots` feature). Imports run one way: `sweep`, `scale` ->
+//! `study`, `series` -> nothing of the studies; `plot` -> `series`, `text`.
 
 pub mod errormap;
-pub mod font;
 pub mod metrics;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod report;
 pub mod scale;
+pub mod series;
+pub mod stability;
+pub mod study;
 pub mod sweep;
+#[cfg(feature = "plots")]
+pub mod text;
 pub mod throughput;
 
 use crate::error::{Error, Result};

@@ -1,6 +1,7 @@
-//! The plots of `oit sweep`, drawn with `plotters` into SVG text and RGB
-//! bitmaps: error against time ([`sweep_svg`], [`sweep_png`]) and time
-//! against fragments ([`scale_svg`], [`scale_png`]).
+//! Draws a [`Plot`] (plain data series on log-log axes, see
+//! [`super::series`]) with `plotters` into SVG text ([`svg`]) or an RGB
+//! bitmap ([`png`]). It knows nothing of the studies that fill the plots in
+//! (`oit sweep`: error against time; `--scale`: time against fragments).
 //!
 //! Design rules:
 //!
@@ -12,35 +13,25 @@
 //!    table is plotters' own process-wide one: registering the same
 //!    bundled bytes again is harmless, so no state of ours is global. SVG
 //!    names the family `sans-serif` and leaves drawing to the viewer.
-//! 2. **Log axes need positive values.** An RMSE of exactly 0 (an exact
-//!    strategy) is drawn at [`RMSE_FLOOR`], which the caption states.
+//! 2. **Log axes need positive values.** A study moves a value of 0 to a
+//!    floor of its own and says so in its header (the sweep's RMSE of an
+//!    exact strategy); non-positive values do not set the ranges.
 //! 3. **Encoding.** The bitmap is drawn into a buffer and encoded as PNG
 //!    by our own `image` crate (plotters' encoder would pull in a second,
 //!    older `image`).
 //! 4. **Labels do not overlap** where that can be helped: each marker's
 //!    label takes the first of a list of places around it that covers no
-//!    marker or label already drawn, runs on the Pareto front choosing
-//!    first; a label placed away from its marker gets a leader line.
+//!    marker or label already drawn, points marked `first` (the sweep's
+//!    Pareto front) choosing first; a label placed away from its marker gets
+//!    a leader line.
 
-use super::scale::Scale;
-use super::sweep::{Sweep, SweepRun};
+use super::series::{Colour, Corner, Marker, Plot, Tone};
+use super::text::FONT;
 use crate::error::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
-
-/// Where an RMSE of 0 is drawn on the log axis.
-pub const RMSE_FLOOR: f64 = 1e-8;
-
-/// Size of the sweep plot, pixels.
-pub const SWEEP_SIZE: (u32, u32) = (1400, 900);
-
-/// Size of the scaling plot, pixels.
-pub const SCALE_SIZE: (u32, u32) = (1100, 750);
-
-/// The bundled font (DejaVu Sans 2.37, see `assets/fonts/LICENSE`).
-static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the bundled font as plotters' `sans-serif` (idempotent).
 fn register_font() -> Result<()> {
@@ -61,26 +52,8 @@ fn plot_err(e: impl std::fmt::Display) -> Error {
     Error::Plot(e.to_string())
 }
 
-/// Colour of a back end's markers.
-fn backend_colour(backend: &str) -> RGBColor {
-    match backend {
-        "cpu" => RGBColor(31, 119, 180),
-        "gpu" => RGBColor(214, 39, 40),
-        _ => RGBColor(44, 160, 44),
-    }
-}
-
-/// Colour of a strategy's line in the scaling plot.
-fn strategy_colour(i: usize) -> RGBColor {
-    const C: [RGBColor; 6] = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-    ];
-    C[i % C.len()]
+fn rgb(c: Colour) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
 }
 
 /// A tick label of a log axis: only at mantissas 1, 2 and 5, so that the
@@ -123,36 +96,26 @@ fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64
     lo..(hi * pad).max(lo * 10.0)
 }
 
-/// "N timed render(s)".
-fn renders(n: usize) -> String {
-    format!("{n} timed render{}", if n == 1 { "" } else { "s" })
-}
-
-/// The RMSE at which a run is drawn.
-fn plotted_rmse(r: &SweepRun) -> f64 {
-    r.measures.rmse.max(RMSE_FLOOR)
-}
-
-/// A marker of the back end's shape: circle for the CPU, triangle for the
-/// GPU, square otherwise; filled for exact opacity, hollow for linear.
+/// A marker of `shape` and `colour` at `at`, filled or hollow.
 fn marker<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     at: (i32, i32),
-    backend: &str,
+    shape: Marker,
+    colour: Colour,
     filled: bool,
     r: i32,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let c = backend_colour(backend);
+    let c = rgb(colour);
     let style = if filled {
         c.filled()
     } else {
         c.stroke_width(2)
     };
-    match backend {
-        "cpu" => area.draw(&Circle::new(at, r, style)),
+    match shape {
+        Marker::Circle => area.draw(&Circle::new(at, r, style)),
         // plotters' `TriangleMarker` always fills: a hollow one is its outline.
-        "gpu" if filled => area.draw(&TriangleMarker::new(at, r + 2, style)),
-        "gpu" => {
+        Marker::Triangle if filled => area.draw(&TriangleMarker::new(at, r + 2, style)),
+        Marker::Triangle => {
             let corner = |deg: f64| {
                 let (s, c) = deg.to_radians().sin_cos();
                 let size = f64::from(r + 2);
@@ -164,17 +127,16 @@ fn marker<DB: DrawingBackend>(
             let (a, b, c) = (corner(-90.0), corner(-210.0), corner(-330.0));
             area.draw(&PathElement::new(vec![a, b, c, a], style))
         }
-        _ => area.draw(&Rectangle::new(
+        Marker::Square => area.draw(&Rectangle::new(
             [(at.0 - r, at.1 - r), (at.0 + r, at.1 + r)],
             style,
         )),
     }
 }
 
-/// The outline of a back end's marker shape of radius `r` around (0, 0),
-/// for legends: a 16-gon for the CPU, a triangle for the GPU, a square
-/// otherwise; empty for `r = 0`.
-fn shape_outline(backend: &str, r: i32) -> Vec<(i32, i32)> {
+/// The outline of a marker shape of radius `r` around (0, 0), for legends:
+/// a 16-gon for a circle, a triangle, a square; empty for `r = 0`.
+fn shape_outline(shape: Marker, r: i32) -> Vec<(i32, i32)> {
     if r == 0 {
         return Vec::new();
     }
@@ -190,10 +152,10 @@ fn shape_outline(backend: &str, r: i32) -> Vec<(i32, i32)> {
             })
             .collect()
     };
-    match backend {
-        "cpu" => poly(16, 0.0, 1.0),
-        "gpu" => poly(3, -std::f64::consts::FRAC_PI_2, 1.3),
-        _ => vec![(-r, -r), (r, -r), (r, r), (-r, r)],
+    match shape {
+        Marker::Circle => poly(16, 0.0, 1.0),
+        Marker::Triangle => poly(3, -std::f64::consts::FRAC_PI_2, 1.3),
+        Marker::Square => vec![(-r, -r), (r, -r), (r, r), (-r, r)],
     }
 }
 
@@ -209,9 +171,8 @@ fn overlap_area(a: Box2, b: Box2) -> i64 {
     w * h
 }
 
-/// Draws the error-against-time plot of `sweep` on `root`.
-/// Both plots' chart: log-log axes over `xr` x `yr` with the house grid,
-/// tick labels and axis descriptions.
+/// The chart: log-log axes over `xr` x `yr` with the house grid, tick
+/// labels and axis descriptions.
 #[allow(clippy::type_complexity)]
 fn log_log_chart<'a, DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -245,136 +206,30 @@ fn log_log_chart<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
-fn draw_sweep<DB: DrawingBackend>(
+/// Places and draws the texts of the points at pixels `px` (rule 4):
+/// `first` points choose first.
+fn draw_labels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    sweep: &Sweep,
+    plot_box: Box2,
+    points: &[(&super::series::Point, (i32, i32))],
+    r: i32,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    root.fill(&WHITE)?;
-    let (title, sub) = root.split_vertically(88);
-    title.draw(&Text::new(
-        format!(
-            "Error against time: {} at {}x{}, median of {}",
-            sweep.scene,
-            sweep.width,
-            sweep.height,
-            renders(sweep.repeat)
-        ),
-        (20, 10),
-        ("sans-serif", 24).into_font().color(&BLACK),
-    ))?;
-    title.draw(&Text::new(
-        format!(
-            "RMSE against the CPU A-buffer with exact opacity. RMSE 0 (exact) is drawn at {RMSE_FLOOR:e}. \
-             Filled: exact opacity, hollow: linearised. Labels name the strategy."
-        ),
-        (20, 42),
-        ("sans-serif", 15).into_font().color(&RGBColor(60, 60, 60)),
-    ))?;
-    let skipped: Vec<String> = sweep
-        .skipped
+    let mut taken: Vec<Box2> = points
         .iter()
-        .map(|s| format!("{} ({} runs: {})", s.backend, s.labels.len(), s.reason))
-        .collect();
-    if !skipped.is_empty() {
-        title.draw(&Text::new(
-            format!("Skipped: {}", skipped.join("; ")),
-            (20, 64),
-            ("sans-serif", 15).into_font().color(&RGBColor(160, 40, 40)),
-        ))?;
-    }
-
-    let xr = log_range(sweep.runs.iter().map(|r| r.measures.time_ms), 1.5);
-    let yr = log_range(sweep.runs.iter().map(plotted_rmse).chain([RMSE_FLOOR]), 3.0);
-    let mut chart = log_log_chart(
-        &sub,
-        xr,
-        yr,
-        "median wall-clock time per frame (ms, log scale)",
-        "RMSE (log scale)",
-    )?;
-
-    // Pareto front as a staircase, fastest first.
-    let mut front: Vec<&SweepRun> = sweep.runs.iter().filter(|r| r.pareto).collect();
-    front.sort_by(|a, b| a.measures.time_ms.total_cmp(&b.measures.time_ms));
-    let mut stairs = Vec::new();
-    for (i, r) in front.iter().enumerate() {
-        if i > 0 {
-            stairs.push((r.measures.time_ms, plotted_rmse(front[i - 1])));
-        }
-        stairs.push((r.measures.time_ms, plotted_rmse(r)));
-    }
-    let front_style = RGBColor(90, 90, 90).stroke_width(2);
-    chart
-        .draw_series(std::iter::once(PathElement::new(stairs, front_style)))?
-        .label("Pareto front")
-        .legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], front_style));
-
-    // Legend entries: one per back end and opacity model present.
-    let mut keys: Vec<(String, bool)> = Vec::new();
-    for r in &sweep.runs {
-        let k = (r.measures.backend.clone(), r.measures.opacity == "exact");
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
-    }
-    for (backend, exact) in keys {
-        let c = backend_colour(&backend);
-        let shape = backend.clone();
-        chart
-            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-            .label(format!(
-                "{backend}, {} opacity",
-                if exact { "exact" } else { "linear" }
-            ))
-            .legend(move |(x, y)| {
-                // Hollow: a white shape inside the coloured one.
-                let inner = if exact { 0 } else { 3 };
-                EmptyElement::at((x, y))
-                    + Polygon::new(shape_outline(&shape, 6), c.filled())
-                    + Polygon::new(shape_outline(&shape, inner), WHITE.filled())
-            });
-    }
-
-    // Markers, then labels placed around them.
-    const R: i32 = 5;
-    let px: Vec<(i32, i32)> = sweep
-        .runs
-        .iter()
-        .map(|r| chart.backend_coord(&(r.measures.time_ms, plotted_rmse(r))))
-        .collect();
-    for (r, &p) in sweep.runs.iter().zip(&px) {
-        marker(
-            root,
-            p,
-            &r.measures.backend,
-            r.measures.opacity == "exact",
-            R,
-        )?;
-    }
-    let plot_box = {
-        let (xs, ys) = chart.plotting_area().get_pixel_range();
-        (xs.start, ys.start, xs.end, ys.end)
-    };
-    let mut taken: Vec<Box2> = px
-        .iter()
-        .map(|&(x, y)| (x - R - 1, y - R - 1, x + R + 2, y + R + 2))
+        .map(|&(_, (x, y))| (x - r - 1, y - r - 1, x + r + 2, y + r + 2))
         .collect();
     let font = ("sans-serif", 13)
         .into_font()
         .color(&RGBColor(30, 30, 30))
         .pos(Pos::new(HPos::Left, VPos::Top));
-    let mut order: Vec<usize> = (0..sweep.runs.len()).collect();
-    order.sort_by_key(|&i| !sweep.runs[i].pareto);
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by_key(|&i| !points[i].0.first);
     for i in order {
-        let r = &sweep.runs[i];
-        let text = match &r.auto_chosen {
-            Some(c) => format!("{} ({c})", r.measures.strategy),
-            None => r.measures.strategy.clone(),
-        };
-        let (w, h) = root.estimate_text_size(&text, &font)?;
+        let (p, (x, y)) = points[i];
+        let Some(text) = &p.text else { continue };
+        let (w, h) = root.estimate_text_size(text, &font)?;
         let (w, h) = (w as i32, h as i32);
-        let (x, y) = px[i];
-        let g = R + 3;
+        let g = r + 3;
         let mut candidates = Vec::new();
         for d in [0, 1, 2, 3] {
             let s = d * (h + 2);
@@ -411,93 +266,46 @@ fn draw_sweep<DB: DrawingBackend>(
         let near = (best.1 - (y - h / 2)).abs() <= 1 || b.3 == y - g + 1 || b.1 == y + g - 1;
         if !near {
             // Leader line from the marker to the label's nearest edge.
-            let lx = (x).clamp(b.0, b.2);
-            let ly = (y).clamp(b.1, b.3);
+            let lx = x.clamp(b.0, b.2);
+            let ly = y.clamp(b.1, b.3);
             root.draw(&PathElement::new(
                 vec![(x, y), (lx, ly)],
                 RGBColor(160, 160, 160).stroke_width(1),
             ))?;
         }
-        root.draw(&Text::new(text, best, font.clone()))?;
+        root.draw(&Text::new(text.clone(), best, font.clone()))?;
         taken.push(b);
     }
-
-    chart
-        .configure_series_labels()
-        // Lower left is fast and accurate: empty by the nature of the front.
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font(("sans-serif", 15))
-        .background_style(WHITE.mix(0.9))
-        .border_style(RGBColor(150, 150, 150))
-        .draw()?;
-    root.present()
+    Ok(())
 }
 
-/// Draws the time-against-fragments plot of `study` on `root`.
-fn draw_scale<DB: DrawingBackend>(
+/// Draws `plot` on `root`.
+fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    study: &Scale,
+    plot: &Plot,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let (title, sub) = root.split_vertically(70);
-    title.draw(&Text::new(
-        format!(
-            "Time against fragments: {} scaled by {} ({})",
-            study.scene,
-            study.param,
-            study
-                .points
-                .iter()
-                .map(|p| p.value.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        (20, 10),
-        ("sans-serif", 22).into_font().color(&BLACK),
-    ))?;
-    title.draw(&Text::new(
-        format!(
-            "Median of {}, exact opacity. Dashed grey: a cost proportional to the fragments, through the first A-buffer point.",
-            renders(study.repeat)
-        ),
-        (20, 40),
-        ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
-    ))?;
-
-    let x_of = |f: u64| (f as f64).max(1.0);
-    let xr = log_range(study.points.iter().map(|p| x_of(p.fragments)), 1.3);
-    let yr = log_range(
-        study
-            .points
-            .iter()
-            .flat_map(|p| p.runs.iter().map(|r| r.time_ms)),
-        1.5,
-    );
-    let mut chart = log_log_chart(
-        &sub,
-        xr.clone(),
-        yr.clone(),
-        "translucent fragments in view (log scale)",
-        "median wall-clock time per frame (ms, log scale)",
-    )?;
-
-    let mut series: Vec<(String, String)> = Vec::new();
-    for p in &study.points {
-        for r in &p.runs {
-            let k = (r.backend.clone(), r.strategy.clone());
-            if !series.contains(&k) {
-                series.push(k);
-            }
-        }
+    let (title, sub) = root.split_vertically(plot.header_height);
+    for line in &plot.header {
+        let colour = match line.tone {
+            Tone::Title => BLACK,
+            Tone::Caption => RGBColor(60, 60, 60),
+            Tone::Warning => RGBColor(160, 40, 40),
+        };
+        title.draw(&Text::new(
+            line.text.clone(),
+            (20, line.top),
+            ("sans-serif", line.size).into_font().color(&colour),
+        ))?;
     }
-    // Slope-1 guide through the first A-buffer point.
-    if let Some((f0, t0)) = study.points.iter().find_map(|p| {
-        p.runs
-            .iter()
-            .find(|r| r.strategy == "abuffer")
-            .map(|r| (x_of(p.fragments), r.time_ms))
-    }) {
-        let guide = [xr.start, xr.end].map(|x| (x, t0 * x / f0));
+
+    let all = || plot.series.iter().flat_map(|s| s.points.iter());
+    let xr = log_range(all().map(|p| p.x), plot.x_pad);
+    let yr = log_range(all().map(|p| p.y).chain(plot.y_also), plot.y_pad);
+    let mut chart = log_log_chart(&sub, xr.clone(), yr, &plot.x_desc, &plot.y_desc)?;
+
+    if let Some((x0, y0)) = plot.proportional_guide {
+        let guide = [xr.start, xr.end].map(|x| (x, y0 * x / x0));
         chart.draw_series(DashedLineSeries::new(
             guide,
             6,
@@ -505,49 +313,73 @@ fn draw_scale<DB: DrawingBackend>(
             RGBColor(150, 150, 150).stroke_width(1),
         ))?;
     }
-    let strategies: Vec<String> = {
-        let mut v: Vec<String> = Vec::new();
-        for (_, s) in &series {
-            if !v.contains(s) {
-                v.push(s.clone());
+    if let Some(front) = &plot.front {
+        // A staircase, fastest first.
+        let mut front = front.clone();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut stairs = Vec::new();
+        for (i, p) in front.iter().enumerate() {
+            if i > 0 {
+                stairs.push((p.0, front[i - 1].1));
             }
+            stairs.push(*p);
         }
-        v
-    };
-    for (backend, strategy) in &series {
-        let si = strategies.iter().position(|s| s == strategy).unwrap_or(0);
-        let c = strategy_colour(si);
-        let pts: Vec<(f64, f64)> = study
-            .points
-            .iter()
-            .filter_map(|p| {
-                p.runs
-                    .iter()
-                    .find(|r| &r.backend == backend && &r.strategy == strategy)
-                    .map(|r| (x_of(p.fragments), r.time_ms))
-            })
-            .collect();
-        let style = c.stroke_width(2);
-        let b = backend.clone();
+        let front_style = RGBColor(90, 90, 90).stroke_width(2);
         chart
-            .draw_series(LineSeries::new(pts.clone(), style))?
-            .label(format!("{strategy} ({backend})"))
+            .draw_series(std::iter::once(PathElement::new(stairs, front_style)))?
+            .label("Pareto front")
+            .legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], front_style));
+    }
+
+    let r = plot.marker_radius;
+    for s in &plot.series {
+        let c = rgb(s.colour);
+        let (shape, filled, joined) = (s.marker, s.filled, s.joined);
+        let line = c.stroke_width(2);
+        let pts: Vec<(f64, f64)> = if joined {
+            s.points.iter().map(|p| (p.x, p.y)).collect()
+        } else {
+            Vec::new()
+        };
+        chart
+            .draw_series(LineSeries::new(pts, line))?
+            .label(s.label.clone())
             .legend(move |(x, y)| {
+                let stroke = if joined { vec![(-12, 0), (12, 0)] } else { Vec::new() };
+                // Hollow: a white shape inside the coloured one.
+                let inner = if filled { 0 } else { 3 };
                 EmptyElement::at((x, y))
-                    + PathElement::new(vec![(-12, 0), (12, 0)], style)
-                    + Polygon::new(shape_outline(&b, 5), c.filled())
+                    + PathElement::new(stroke, line)
+                    + Polygon::new(shape_outline(shape, r + 1), c.filled())
+                    + Polygon::new(shape_outline(shape, inner), WHITE.filled())
             });
-        for p in pts {
-            let at = chart.backend_coord(&p);
-            match backend.as_str() {
-                "cpu" => root.draw(&Circle::new(at, 4, c.filled()))?,
-                _ => root.draw(&TriangleMarker::new(at, 6, c.filled()))?,
-            }
+    }
+
+    // Markers, then their texts placed around them.
+    let points: Vec<(&super::series::Point, (i32, i32))> = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .map(|p| (p, chart.backend_coord(&(p.x, p.y))))
+        .collect();
+    for s in &plot.series {
+        for p in &s.points {
+            let at = chart.backend_coord(&(p.x, p.y));
+            marker(root, at, s.marker, s.colour, s.filled, r)?;
         }
     }
+    let plot_box = {
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        (xs.start, ys.start, xs.end, ys.end)
+    };
+    draw_labels(root, plot_box, &points, r)?;
+
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(match plot.legend {
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+        })
         .label_font(("sans-serif", 15))
         .background_style(WHITE.mix(0.9))
         .border_style(RGBColor(150, 150, 150))
@@ -555,57 +387,27 @@ fn draw_scale<DB: DrawingBackend>(
     root.present()
 }
 
-fn svg(
-    size: (u32, u32),
-    draw: impl FnOnce(
-        &DrawingArea<SVGBackend, Shift>,
-    ) -> std::result::Result<(), DrawingAreaErrorKind<std::io::Error>>,
-) -> Result<String> {
+/// `plot` as SVG text.
+pub fn svg(plot: &Plot) -> Result<String> {
     register_font()?;
     let mut s = String::new();
     {
-        let root = SVGBackend::with_string(&mut s, size).into_drawing_area();
-        draw(&root).map_err(plot_err)?;
+        let root = SVGBackend::with_string(&mut s, plot.size).into_drawing_area();
+        draw(&root, plot).map_err(plot_err)?;
     }
     Ok(s)
 }
 
-fn png(
-    size: (u32, u32),
-    draw: impl FnOnce(
-        &DrawingArea<BitMapBackend, Shift>,
-    ) -> std::result::Result<
-        (),
-        DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>,
-    >,
-) -> Result<image::RgbImage> {
+/// `plot` as an RGB bitmap of `plot.size`.
+pub fn png(plot: &Plot) -> Result<image::RgbImage> {
     register_font()?;
-    let mut buf = vec![255u8; size.0 as usize * size.1 as usize * 3];
+    let (w, h) = plot.size;
+    let mut buf = vec![255u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw(&root).map_err(plot_err)?;
+        let root = BitMapBackend::with_buffer(&mut buf, plot.size).into_drawing_area();
+        draw(&root, plot).map_err(plot_err)?;
     }
-    Ok(image::RgbImage::from_raw(size.0, size.1, buf).expect("the buffer has the image's size"))
-}
-
-/// The error-against-time plot of `sweep` as SVG text.
-pub fn sweep_svg(sweep: &Sweep) -> Result<String> {
-    svg(SWEEP_SIZE, |root| draw_sweep(root, sweep))
-}
-
-/// The error-against-time plot of `sweep` as an RGB bitmap of [`SWEEP_SIZE`].
-pub fn sweep_png(sweep: &Sweep) -> Result<image::RgbImage> {
-    png(SWEEP_SIZE, |root| draw_sweep(root, sweep))
-}
-
-/// The time-against-fragments plot of `study` as SVG text.
-pub fn scale_svg(study: &Scale) -> Result<String> {
-    svg(SCALE_SIZE, |root| draw_scale(root, study))
-}
-
-/// The time-against-fragments plot of `study` as an RGB bitmap of [`SCALE_SIZE`].
-pub fn scale_png(study: &Scale) -> Result<image::RgbImage> {
-    png(SCALE_SIZE, |root| draw_scale(root, study))
+    Ok(image::RgbImage::from_raw(w, h, buf).expect("the buffer has the image's size"))
 }
 
 /// Saves `img` as PNG at `path`.

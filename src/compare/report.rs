@@ -31,7 +31,7 @@
 //!
 //! | key | type | meaning |
 //! |---|---|---|
-//! | `flip` | float | mean FLIP error in [0, 1] (see [`metrics`](super::metrics)) |
+//! | `flip` | float, absent without the `flip` feature | mean FLIP error in [0, 1] (see [`metrics`](super::metrics)) |
 //! | `mean_abs` | float | mean absolute channel error |
 //! | `non_finite` | integer | NaN or infinite channel values in the render (each counted as error 1) |
 //! | `peak_bytes` | integer | peak bytes of per-frame compositing storage |
@@ -103,8 +103,9 @@ pub struct RunMeasures {
     pub bad_pixels: u64,
     /// Translucent fragments that reached the compositor.
     pub fragments: u64,
-    /// See [`ErrorStats::flip`].
-    pub flip: f64,
+    /// See [`ErrorStats::flip`]: absent from the JSON when not measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flip: Option<f64>,
     /// See [`ErrorStats::mean_abs`].
     pub mean_abs: f64,
     /// See [`ErrorStats::non_finite`].
@@ -206,7 +207,8 @@ impl RunReport {
 
 /// The runs as an aligned text table, one header row, a rule, and one row
 /// per run: label, time ms, rmse, max abs, psnr dB (`inf` when identical),
-/// bad px, fragments, flip. Every line has the same width.
+/// bad px, fragments, flip (`-` when not measured). Every line has the
+/// same width.
 pub fn format_table(report: &Report) -> String {
     const HEADER: [&str; 8] = [
         "label",
@@ -232,7 +234,9 @@ pub fn format_table(report: &Report) -> String {
                     .map_or_else(|| "inf".into(), |p| format!("{p:.2}")),
                 r.measures.bad_pixels.to_string(),
                 r.measures.fragments.to_string(),
-                format!("{:.4}", r.measures.flip),
+                r.measures
+                    .flip
+                    .map_or_else(|| "-".into(), |f| format!("{f:.4}")),
             ]
         })
         .collect();

@@ -5,9 +5,10 @@
 //! `layers` of `stack`...) or the frame size (`size`: square frames of
 //! V x V pixels), renders every point with each of [`SCALE_STRATEGIES`]
 //! (exact opacity) on each back end, one warm-up and `repeat` timed renders
-//! as in [`super::sweep`], and records the median time against the number of
-//! translucent fragments in view. [`Scale::write`] writes `scale.json`,
-//! `scale.csv`, `scale.svg` and `scale.png`.
+//! as every study does ([`super::study`]), and records the median time
+//! against the number of translucent fragments in view. [`Scale::write`]
+//! writes `scale.json`, `scale.csv`, and with the `plots` feature
+//! `scale.svg` and `scale.png` (drawn from [`Scale::plot`]).
 //!
 //! What to expect: the A-buffer's cost is about linear in the fragments
 //! (each is shaded, stored and sorted once per pixel; the sort is
@@ -18,11 +19,11 @@
 //! Rules: the x of a point is the fragment count of its A-buffer render
 //! (every strategy at that point sees the same fragments; peeling's
 //! `fragments` counts them once each, not once per pass). Runs a back end
-//! cannot do are skipped as in the sweep (rule 3 there).
+//! cannot do are skipped (rule 3 of [`super::study`]).
 
 use super::metrics::compare;
-use super::sweep::{csv_cell, is_skip, median, push_skip, timed, write_study, Skipped, Step};
-use crate::cpu::CpuRenderer;
+use super::series::{palette, Corner, HeaderLine, Marker, Plot, Point, Series, Tone};
+use super::study::{self, csv_cell, csv_opt, Skipped, Skips, Step};
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy, MAX_DIMENSION};
 use crate::scene::analysis::analyze;
@@ -38,6 +39,9 @@ pub const SCALE_STRATEGIES: [Strategy; 4] = [
     Strategy::PainterTriangle,
     Strategy::Auto,
 ];
+
+/// Size of the scaling plot, pixels.
+pub const PLOT_SIZE: (u32, u32) = (1100, 750);
 
 /// The parameter name that scales the frame size instead of the scene.
 pub const SIZE_PARAM: &str = "size";
@@ -183,16 +187,10 @@ pub fn run_scale(
     mut load: impl FnMut(&str) -> Result<Scene>,
     mut progress: impl FnMut(Step<'_>),
 ) -> Result<Scale> {
-    if repeat == 0 {
-        return Err(Error::option("repeat", "needs at least one timed render"));
+    study::check_plan(repeat, backends)?;
+    if values.is_empty() {
+        return Err(Error::option("scale", "needs at least one value"));
     }
-    if backends.is_empty() || values.is_empty() {
-        return Err(Error::option(
-            "scale",
-            "needs at least one back end and one value",
-        ));
-    }
-    let cpu = CpuRenderer::new(base.threads)?;
     let per_point = backends.len() * SCALE_STRATEGIES.len() + 1;
     let total = values.len() * per_point;
     let mut study = Scale {
@@ -202,7 +200,7 @@ pub fn run_scale(
         points: Vec::with_capacity(values.len()),
         skipped: Vec::new(),
     };
-    let mut unavailable: Vec<(Backend, String)> = Vec::new();
+    let mut skips = Skips::default();
     for (p, &value) in values.iter().enumerate() {
         let (spec, (width, height)) =
             point_spec(scene_spec, param, value, (base.width, base.height))?;
@@ -219,15 +217,7 @@ pub fn run_scale(
             ..base.clone()
         };
         let analysis = analyze(&scene, &opts)?;
-        let reference = cpu.render(
-            &scene,
-            &RenderOptions {
-                backend: Backend::Cpu,
-                strategy: Strategy::ABuffer,
-                opacity: OpacityModel::Exact,
-                ..opts.clone()
-            },
-        )?;
+        let reference = study::reference(&scene, &opts)?;
         let mut point = ScalePoint {
             value,
             scene: spec,
@@ -248,35 +238,23 @@ pub fn run_scale(
                     message: &format!("{} {label}", backend.name()),
                 });
                 k += 1;
-                if let Some((_, reason)) = unavailable.iter().find(|u| u.0 == backend) {
-                    push_skip(&mut study.skipped, backend, &label, reason.clone());
-                    continue;
-                }
                 let ropts = RenderOptions {
                     backend,
                     strategy,
                     opacity: OpacityModel::Exact,
                     ..opts.clone()
                 };
-                let t = match timed(&cpu, &scene, &ropts, repeat) {
-                    Ok(t) => t,
-                    Err(e) if is_skip(&e) => {
-                        if matches!(e, Error::GpuUnavailable(_)) {
-                            unavailable.push((backend, e.to_string()));
-                        }
-                        push_skip(&mut study.skipped, backend, &label, e.to_string());
-                        continue;
-                    }
-                    Err(e) => return Err(e),
+                let Some(t) = skips.timed(&scene, &ropts, &label, repeat)? else {
+                    continue;
                 };
                 let f = &t.frame;
                 point.runs.push(ScaleRun {
                     backend: backend.name().into(),
                     strategy: strategy.label(),
-                    time_ms: median(&t.wall_ms),
-                    time_ms_min: t.wall_ms.iter().copied().fold(f64::INFINITY, f64::min),
-                    time_ms_max: t.wall_ms.iter().copied().fold(0.0, f64::max),
-                    gpu_time_ms: (!t.gpu_ms.is_empty()).then(|| median(&t.gpu_ms)),
+                    time_ms: t.median_ms(),
+                    time_ms_min: t.min_ms(),
+                    time_ms_max: t.max_ms(),
+                    gpu_time_ms: t.gpu_median_ms(),
                     fragments: f.stats.fragments,
                     layers: f.stats.layers,
                     peak_bytes: f.stats.peak_bytes,
@@ -287,6 +265,7 @@ pub fn run_scale(
         }
         study.points.push(point);
     }
+    study.skipped = skips.skipped;
     progress(Step {
         done: total,
         total,
@@ -320,11 +299,9 @@ impl Scale {
     /// `scale.csv`: a header line of [`CSV_COLUMNS`], then one line per run
     /// (point by point); an absent GPU time is an empty cell.
     pub fn to_csv(&self) -> String {
-        let mut out = CSV_COLUMNS.join(",");
-        out.push('\n');
-        for p in &self.points {
-            for r in &p.runs {
-                let cells = [
+        let rows = self.points.iter().flat_map(|p| {
+            p.runs.iter().map(move |r| {
+                vec![
                     csv_cell(&self.param),
                     p.value.to_string(),
                     csv_cell(&p.scene),
@@ -338,44 +315,120 @@ impl Scale {
                     r.time_ms.to_string(),
                     r.time_ms_min.to_string(),
                     r.time_ms_max.to_string(),
-                    r.gpu_time_ms.map_or(String::new(), |v| v.to_string()),
+                    csv_opt(r.gpu_time_ms),
                     r.layers.to_string(),
                     r.peak_bytes.to_string(),
                     r.rmse.to_string(),
-                ];
-                out.push_str(&cells.join(","));
-                out.push('\n');
-            }
-        }
-        out
+                ]
+            })
+        });
+        study::csv(&CSV_COLUMNS, rows)
     }
 
-    /// Writes `scale.json`, `scale.csv`, `scale.svg` and `scale.png` into
-    /// `out_dir` (created if missing) and returns their paths.
+    /// Writes `scale.json`, `scale.csv` and (with the `plots` feature)
+    /// `scale.svg` and `scale.png` into `out_dir` (created if missing) and
+    /// returns the paths written.
     pub fn write(&self, out_dir: &Path) -> Result<Vec<PathBuf>> {
-        write_study(
-            out_dir,
-            "scale",
-            self,
-            self.to_csv(),
-            super::plot::scale_svg(self)?,
-            &super::plot::scale_png(self)?,
-        )
+        study::write_study(out_dir, "scale", self, self.to_csv(), &self.plot())
+    }
+
+    /// The (back end, strategy) pairs that ran, in the order first run.
+    fn columns(&self) -> Vec<(String, String)> {
+        let mut columns: Vec<(String, String)> = Vec::new();
+        for r in self.points.iter().flat_map(|p| &p.runs) {
+            let c = (r.backend.clone(), r.strategy.clone());
+            if !columns.contains(&c) {
+                columns.push(c);
+            }
+        }
+        columns
+    }
+
+    /// The time-against-fragments plot: one joined series per back end and
+    /// strategy (colour by strategy, marker by back end), x the point's
+    /// fragments (at least 1, for the log axis), and a dashed line
+    /// proportional to the fragments through the first A-buffer point.
+    pub fn plot(&self) -> Plot {
+        let x_of = |f: u64| (f as f64).max(1.0);
+        let columns = self.columns();
+        let mut strategies: Vec<&str> = Vec::new();
+        for (_, s) in &columns {
+            if !strategies.contains(&s.as_str()) {
+                strategies.push(s);
+            }
+        }
+        let series = columns
+            .iter()
+            .map(|(backend, strategy)| Series {
+                label: format!("{strategy} ({backend})"),
+                marker: match backend.as_str() {
+                    "cpu" => Marker::Circle,
+                    _ => Marker::Triangle,
+                },
+                colour: palette(strategies.iter().position(|s| s == strategy).unwrap_or(0)),
+                filled: true,
+                joined: true,
+                points: self
+                    .points
+                    .iter()
+                    .filter_map(|p| {
+                        p.runs
+                            .iter()
+                            .find(|r| &r.backend == backend && &r.strategy == strategy)
+                            .map(|r| Point::at(x_of(p.fragments), r.time_ms))
+                    })
+                    .collect(),
+            })
+            .collect();
+        let values: Vec<String> = self.points.iter().map(|p| p.value.to_string()).collect();
+        Plot {
+            size: PLOT_SIZE,
+            header: vec![
+                HeaderLine {
+                    text: format!(
+                        "Time against fragments: {} scaled by {} ({})",
+                        self.scene,
+                        self.param,
+                        values.join(", ")
+                    ),
+                    top: 10,
+                    size: 22,
+                    tone: Tone::Title,
+                },
+                HeaderLine {
+                    text: format!(
+                        "Median of {}, exact opacity. Dashed grey: a cost proportional to the fragments, through the first A-buffer point.",
+                        study::renders(self.repeat)
+                    ),
+                    top: 40,
+                    size: 14,
+                    tone: Tone::Caption,
+                },
+            ],
+            header_height: 70,
+            x_desc: "translucent fragments in view (log scale)".into(),
+            y_desc: "median wall-clock time per frame (ms, log scale)".into(),
+            x_pad: 1.3,
+            y_pad: 1.5,
+            y_also: None,
+            marker_radius: 4,
+            front: None,
+            proportional_guide: self.points.iter().find_map(|p| {
+                p.runs
+                    .iter()
+                    .find(|r| r.strategy == "abuffer")
+                    .map(|r| (x_of(p.fragments), r.time_ms))
+            }),
+            series,
+            legend: Corner::UpperLeft,
+        }
     }
 }
 
 /// The study as a text table: one row per point, the fragment count, depth
 /// complexity, and each strategy's median time in ms (per back end).
 pub fn format_scale_table(study: &Scale) -> String {
-    let mut columns: Vec<(String, String)> = Vec::new();
-    for p in &study.points {
-        for r in &p.runs {
-            let c = (r.backend.clone(), r.strategy.clone());
-            if !columns.contains(&c) {
-                columns.push(c);
-            }
-        }
-    }
+    let columns = study.columns();
     let mut header: Vec<String> = vec![study.param.clone(), "fragments".into(), "depth".into()];
     header.extend(columns.iter().map(|(b, s)| format!("{s} {b} ms")));
     let rows: Vec<Vec<String>> = study

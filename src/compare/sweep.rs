@@ -6,7 +6,8 @@
 //! on each back end: one untimed warm-up render (whose frame is the one
 //! compared with the reference; every back end is deterministic) and
 //! `repeat` timed renders. [`Sweep::write`] writes `sweep.json`, `sweep.csv`,
-//! `sweep.svg` and `sweep.png`.
+//! and with the `plots` feature `sweep.svg` and `sweep.png` (drawn from
+//! [`Sweep::plot`]).
 //!
 //! Rules:
 //!
@@ -15,17 +16,11 @@
 //!    powers of two and their halfway points (4, 6, 8, 12, 16, 24, ...), and
 //!    the depth complexity itself, so the list grows with its logarithm
 //!    while the cost of each `peel:K` grows with K.
-//! 2. **Time.** `time_ms` is the median of the timed renders'
-//!    `timing.wall_ms` (the mean of the two middle ones for an even count),
-//!    with their minimum and maximum beside it; `gpu_time_ms` is the median
-//!    of `timing.gpu_ms` over the renders that have one. The CPU back end
-//!    reuses one [`CpuRenderer`], so no time goes to building thread pools.
-//! 3. **Skipped, not failed.** A run whose back end answers
-//!    [`Error::Unsupported`] or [`Error::GpuUnavailable`] is listed in
-//!    [`Sweep::skipped`] with the reason; after `GpuUnavailable` the rest of
-//!    that back end is skipped without asking again. Runs skipped for the
-//!    same reason on the same back end share one entry. Any other error ends
-//!    the sweep.
+//! 2. **Time.** `time_ms` is the median of the timed renders, with their
+//!    minimum and maximum beside it; `gpu_time_ms` the median GPU time (rule
+//!    2 of [`super::study`]).
+//! 3. **Skipped, not failed**, as rule 3 of [`super::study`] says: the runs
+//!    a back end cannot do are listed in [`Sweep::skipped`] with the reason.
 //! 4. **Pareto front.** A run is on the front ([`SweepRun::pareto`]) when no
 //!    other run of the sweep, whatever its back end, is at least as fast and
 //!    at least as accurate (by RMSE) and strictly better in one of the two;
@@ -33,9 +28,9 @@
 
 use super::metrics::compare;
 use super::report::{ReferenceInfo, RunMeasures};
-use crate::cpu::CpuRenderer;
-use crate::error::{Error, Result};
-use crate::frame::Frame;
+use super::series::{backend_colour, Corner, HeaderLine, Marker, Plot, Point, Series, Tone};
+use super::study::{self, csv_cell, csv_opt, Skipped, Skips, Step};
+use crate::error::Result;
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::analysis::analyze;
 use crate::scene::Scene;
@@ -43,17 +38,11 @@ use crate::shading::opacity::OpacityModel;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Where a sweep (or a scaling study) is: `done` of `total` steps finished,
-/// and what is happening now.
-#[derive(Clone, Copy, Debug)]
-pub struct Step<'a> {
-    /// Steps finished.
-    pub done: usize,
-    /// Steps in all.
-    pub total: usize,
-    /// What the next step does, or what the last one found.
-    pub message: &'a str,
-}
+/// Where an RMSE of 0 is drawn on the plot's log axis.
+pub const RMSE_FLOOR: f64 = 1e-8;
+
+/// Size of the sweep plot, pixels.
+pub const PLOT_SIZE: (u32, u32) = (1400, 900);
 
 /// One timed run of a sweep: the measures a `report.json` run has (see
 /// [`super::report`]), with `time_ms` the median, then the sweep's
@@ -73,17 +62,6 @@ pub struct SweepRun {
     pub auto_chosen: Option<String>,
     /// On the error-against-time Pareto front of the sweep.
     pub pareto: bool,
-}
-
-/// Runs of a back end that could not be run, and why.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Skipped {
-    /// Back end name.
-    pub backend: String,
-    /// Labels of the runs skipped for this reason.
-    pub labels: Vec<String>,
-    /// What the back end said.
-    pub reason: String,
 }
 
 /// A whole sweep: what `sweep.json` holds.
@@ -172,78 +150,6 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
         .collect()
 }
 
-/// Median of non-empty `v` (the mean of the middle two for an even count).
-pub(crate) fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        (s[n / 2 - 1] + s[n / 2]) / 2.0
-    }
-}
-
-/// Renders on the back end `opts` names, reusing `cpu` for the CPU.
-pub(crate) fn render_on(cpu: &CpuRenderer, scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
-    match opts.backend {
-        Backend::Cpu => cpu.render(scene, opts),
-        _ => crate::render(scene, opts),
-    }
-}
-
-/// The warm-up frame and the timed frames' `(wall_ms, gpu_ms)` of one run.
-pub(crate) struct Timed {
-    /// The warm-up frame.
-    pub frame: Frame,
-    /// Wall-clock times of the timed renders.
-    pub wall_ms: Vec<f64>,
-    /// GPU times of the timed renders that have one.
-    pub gpu_ms: Vec<f64>,
-}
-
-/// One warm-up render and `repeat` timed ones.
-pub(crate) fn timed(
-    cpu: &CpuRenderer,
-    scene: &Scene,
-    opts: &RenderOptions,
-    repeat: usize,
-) -> Result<Timed> {
-    let frame = render_on(cpu, scene, opts)?;
-    let mut t = Timed {
-        frame,
-        wall_ms: Vec::with_capacity(repeat),
-        gpu_ms: Vec::new(),
-    };
-    for _ in 0..repeat {
-        let f = render_on(cpu, scene, opts)?;
-        t.wall_ms.push(f.timing.wall_ms);
-        t.gpu_ms.extend(f.timing.gpu_ms);
-    }
-    Ok(t)
-}
-
-/// Whether `e` means "this back end cannot run this", which a sweep skips.
-pub(crate) fn is_skip(e: &Error) -> bool {
-    matches!(e, Error::Unsupported { .. } | Error::GpuUnavailable(_))
-}
-
-/// Adds a skipped run to `skipped`, merged into the entry of the same back
-/// end and reason when there is one.
-pub(crate) fn push_skip(skipped: &mut Vec<Skipped>, backend: Backend, label: &str, reason: String) {
-    match skipped
-        .iter_mut()
-        .find(|s| s.backend == backend.name() && s.reason == reason)
-    {
-        Some(s) => s.labels.push(label.to_string()),
-        None => skipped.push(Skipped {
-            backend: backend.name().into(),
-            labels: vec![label.to_string()],
-            reason,
-        }),
-    }
-}
-
 /// Sweeps every strategy and knob (see the module docs) with both opacity
 /// models on each of `backends`, `repeat` timed renders each, with the other
 /// options of `base` (size, background, threads...). `scene_name` is what the
@@ -259,12 +165,7 @@ pub fn run_sweep(
     repeat: usize,
     mut progress: impl FnMut(Step<'_>),
 ) -> Result<Sweep> {
-    if repeat == 0 {
-        return Err(Error::option("repeat", "needs at least one timed render"));
-    }
-    if backends.is_empty() {
-        return Err(Error::option("backends", "needs at least one back end"));
-    }
+    study::check_plan(repeat, backends)?;
     let analysis = analyze(scene, base)?;
     let dc = analysis.depth_complexity.max;
     let runs: Vec<(Backend, Strategy, OpacityModel)> = backends
@@ -276,22 +177,13 @@ pub fn run_sweep(
         })
         .collect();
     let total = runs.len() + 1;
-    let cpu = CpuRenderer::new(base.threads)?;
 
     progress(Step {
         done: 0,
         total,
         message: "reference (cpu abuffer exact)",
     });
-    let reference = cpu.render(
-        scene,
-        &RenderOptions {
-            backend: Backend::Cpu,
-            strategy: Strategy::ABuffer,
-            opacity: OpacityModel::Exact,
-            ..base.clone()
-        },
-    )?;
+    let reference = study::reference(scene, base)?;
 
     let mut sweep = Sweep {
         scene: scene_name.into(),
@@ -307,7 +199,7 @@ pub fn run_sweep(
         runs: Vec::with_capacity(runs.len()),
         skipped: Vec::new(),
     };
-    let mut unavailable: Vec<(Backend, String)> = Vec::new();
+    let mut skips = Skips::default();
     for (i, &(backend, strategy, opacity)) in runs.iter().enumerate() {
         let label = format!("{}-{}", strategy.label(), opacity.name());
         let message = format!("{} {label}", backend.name());
@@ -316,26 +208,14 @@ pub fn run_sweep(
             total,
             message: &message,
         });
-        if let Some((_, reason)) = unavailable.iter().find(|u| u.0 == backend) {
-            push_skip(&mut sweep.skipped, backend, &label, reason.clone());
-            continue;
-        }
         let opts = RenderOptions {
             backend,
             strategy,
             opacity,
             ..base.clone()
         };
-        let t = match timed(&cpu, scene, &opts, repeat) {
-            Ok(t) => t,
-            Err(e) if is_skip(&e) => {
-                if matches!(e, Error::GpuUnavailable(_)) {
-                    unavailable.push((backend, e.to_string()));
-                }
-                push_skip(&mut sweep.skipped, backend, &label, e.to_string());
-                continue;
-            }
-            Err(e) => return Err(e),
+        let Some(t) = skips.timed(scene, &opts, &label, repeat)? else {
+            continue;
         };
         let stats = compare(&t.frame, &reference)?;
         let f = &t.frame;
@@ -344,18 +224,19 @@ pub fn run_sweep(
                 backend,
                 strategy,
                 opacity,
-                median(&t.wall_ms),
-                (!t.gpu_ms.is_empty()).then(|| median(&t.gpu_ms)),
+                t.median_ms(),
+                t.gpu_median_ms(),
                 &stats,
                 &f.stats,
             ),
-            time_ms_min: t.wall_ms.iter().copied().fold(f64::INFINITY, f64::min),
-            time_ms_max: t.wall_ms.iter().copied().fold(0.0, f64::max),
+            time_ms_min: t.min_ms(),
+            time_ms_max: t.max_ms(),
             repeat,
             auto_chosen: f.auto.as_ref().map(|a| a.chosen.label()),
             pareto: false,
         });
     }
+    sweep.skipped = skips.skipped;
     sweep.mark_pareto();
     progress(Step {
         done: total,
@@ -390,58 +271,6 @@ pub const CSV_COLUMNS: [&str; 21] = [
     "pareto",
 ];
 
-/// A CSV cell: quoted when it holds a comma, quote or line break.
-pub(crate) fn csv_cell(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// Writes `contents` to `path`, the error naming the file.
-pub(crate) fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<()> {
-    std::fs::write(path, contents).map_err(|source| Error::Io {
-        path: path.to_owned(),
-        source,
-    })
-}
-
-/// `value` as pretty JSON with a final newline, written to `path`.
-/// Writes a study's four files, `STEM.json` (`value`), `STEM.csv`,
-/// `STEM.svg` and `STEM.png`, into `out_dir` (created if missing) and
-/// returns their paths.
-pub(crate) fn write_study(
-    out_dir: &Path,
-    stem: &str,
-    value: &impl Serialize,
-    csv: String,
-    svg: String,
-    png: &image::RgbImage,
-) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(out_dir).map_err(|source| Error::Io {
-        path: out_dir.to_owned(),
-        source,
-    })?;
-    let paths: Vec<PathBuf> = ["json", "csv", "svg", "png"]
-        .iter()
-        .map(|ext| out_dir.join(format!("{stem}.{ext}")))
-        .collect();
-    write_json(&paths[0], value)?;
-    write_file(&paths[1], csv)?;
-    write_file(&paths[2], svg)?;
-    super::plot::save_png(png, &paths[3])?;
-    Ok(paths)
-}
-
-pub(crate) fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
-    let json = serde_json::to_string_pretty(value).map_err(|e| Error::Io {
-        path: path.to_owned(),
-        source: std::io::Error::other(e),
-    })?;
-    write_file(path, json + "\n")
-}
-
 impl Sweep {
     /// Sets every run's `pareto` flag from its median time and RMSE.
     pub fn mark_pareto(&mut self) {
@@ -459,11 +288,9 @@ impl Sweep {
     /// an absent value (`psnr_db` of an exact run, `gpu_time_ms` on the CPU)
     /// is an empty cell.
     pub fn to_csv(&self) -> String {
-        let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
-        let mut out = CSV_COLUMNS.join(",");
-        out.push('\n');
-        for r in &self.runs {
-            let cells = [
+        let opt = csv_opt;
+        study::csv(&CSV_COLUMNS, self.runs.iter().map(|r| {
+            vec![
                 csv_cell(&r.measures.label),
                 csv_cell(&r.measures.backend),
                 csv_cell(&r.measures.strategy),
@@ -476,7 +303,7 @@ impl Sweep {
                 r.measures.max_abs.to_string(),
                 opt(r.measures.psnr_db),
                 r.measures.bad_pixels.to_string(),
-                r.measures.flip.to_string(),
+                opt(r.measures.flip),
                 r.measures.mean_abs.to_string(),
                 r.measures.non_finite.to_string(),
                 r.measures.fragments.to_string(),
@@ -485,24 +312,113 @@ impl Sweep {
                 r.measures.left_out.to_string(),
                 csv_cell(r.auto_chosen.as_deref().unwrap_or("")),
                 r.pareto.to_string(),
-            ];
-            out.push_str(&cells.join(","));
-            out.push('\n');
-        }
-        out
+            ]
+        }))
     }
 
-    /// Writes `sweep.json`, `sweep.csv`, `sweep.svg` and `sweep.png` into
-    /// `out_dir` (created if missing) and returns their paths.
+    /// Writes `sweep.json`, `sweep.csv` and (with the `plots` feature)
+    /// `sweep.svg` and `sweep.png` into `out_dir` (created if missing) and
+    /// returns the paths written.
     pub fn write(&self, out_dir: &Path) -> Result<Vec<PathBuf>> {
-        write_study(
-            out_dir,
-            "sweep",
-            self,
-            self.to_csv(),
-            super::plot::sweep_svg(self)?,
-            &super::plot::sweep_png(self)?,
-        )
+        study::write_study(out_dir, "sweep", self, self.to_csv(), &self.plot())
+    }
+
+    /// The error-against-time plot: one series per back end and opacity
+    /// model (marker by back end, filled for exact opacity), each point
+    /// labelled with its strategy, the Pareto front as a staircase, an RMSE
+    /// of 0 drawn at [`RMSE_FLOOR`].
+    pub fn plot(&self) -> Plot {
+        let y = |r: &SweepRun| r.measures.rmse.max(RMSE_FLOOR);
+        let mut series: Vec<Series> = Vec::new();
+        for r in &self.runs {
+            let exact = r.measures.opacity == "exact";
+            let backend = &r.measures.backend;
+            let label = format!(
+                "{backend}, {} opacity",
+                if exact { "exact" } else { "linear" }
+            );
+            let i = match series.iter().position(|s| s.label == label) {
+                Some(i) => i,
+                None => {
+                    series.push(Series {
+                        label,
+                        marker: Marker::for_backend(backend),
+                        colour: backend_colour(backend),
+                        filled: exact,
+                        joined: false,
+                        points: Vec::new(),
+                    });
+                    series.len() - 1
+                }
+            };
+            series[i].points.push(Point {
+                x: r.measures.time_ms,
+                y: y(r),
+                text: Some(match &r.auto_chosen {
+                    Some(c) => format!("{} ({c})", r.measures.strategy),
+                    None => r.measures.strategy.clone(),
+                }),
+                first: r.pareto,
+            });
+        }
+        let mut header = vec![
+            HeaderLine {
+                text: format!(
+                    "Error against time: {} at {}x{}, median of {}",
+                    self.scene,
+                    self.width,
+                    self.height,
+                    study::renders(self.repeat)
+                ),
+                top: 10,
+                size: 24,
+                tone: Tone::Title,
+            },
+            HeaderLine {
+                text: format!(
+                    "RMSE against the CPU A-buffer with exact opacity. RMSE 0 (exact) is drawn at {RMSE_FLOOR:e}. \
+                     Filled: exact opacity, hollow: linearised. Labels name the strategy."
+                ),
+                top: 42,
+                size: 15,
+                tone: Tone::Caption,
+            },
+        ];
+        let skipped: Vec<String> = self
+            .skipped
+            .iter()
+            .map(|s| format!("{} ({} runs: {})", s.backend, s.labels.len(), s.reason))
+            .collect();
+        if !skipped.is_empty() {
+            header.push(HeaderLine {
+                text: format!("Skipped: {}", skipped.join("; ")),
+                top: 64,
+                size: 15,
+                tone: Tone::Warning,
+            });
+        }
+        Plot {
+            size: PLOT_SIZE,
+            header,
+            header_height: 88,
+            x_desc: "median wall-clock time per frame (ms, log scale)".into(),
+            y_desc: "RMSE (log scale)".into(),
+            x_pad: 1.5,
+            y_pad: 3.0,
+            y_also: Some(RMSE_FLOOR),
+            marker_radius: 5,
+            front: Some(
+                self.runs
+                    .iter()
+                    .filter(|r| r.pareto)
+                    .map(|r| (r.measures.time_ms, y(r)))
+                    .collect(),
+            ),
+            proportional_guide: None,
+            series,
+            // Lower left is fast and accurate: empty by the nature of the front.
+            legend: Corner::LowerLeft,
+        }
     }
 }
 

@@ -2,6 +2,7 @@
 //! algorithm lives in the library.
 
 mod compare;
+mod progress;
 mod sweep;
 
 use anyhow::{Context, Result};
@@ -73,6 +74,11 @@ struct StabilityArgs {
     /// `deep:layers=512;stiff:tau=1,coloured=1`.
     #[arg(long, value_delimiter = ';')]
     cases: Vec<String>,
+    /// Run every planned run, however long: without it, GPU peels over
+    /// `oit::stability::GPU_PEEL_DRAW_BUDGET` layer draws (the `deep` case,
+    /// about 15 minutes a run on lavapipe) are skipped, said up front.
+    #[arg(long)]
+    full: bool,
     /// Directory for stability.json.
     #[arg(long)]
     out_dir: PathBuf,
@@ -191,19 +197,6 @@ fn render(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// A progress bar on a terminal, hidden otherwise.
-fn progress_bar(len: u64) -> indicatif::ProgressBar {
-    let pb = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
-            .expect("static template"),
-    );
-    pb
-}
-
 fn stability(a: StabilityArgs) -> Result<()> {
     use oit::stability;
     std::fs::create_dir_all(&a.out_dir)
@@ -213,13 +206,31 @@ fn stability(a: StabilityArgs) -> Result<()> {
     } else {
         a.cases.iter().map(String::as_str).collect()
     };
-    let total = cases.len() * a.backends.len() * stability::STRATEGIES.len() * 2;
-    let pb = progress_bar(total as u64);
-    let rows = stability::run_suite(&cases, &a.backends, a.size, |m| {
-        pb.set_message(m.to_string());
-        pb.inc(1);
-    })?;
-    pb.finish_and_clear();
+    let planned = stability::plan(&cases, &a.backends, a.full)?;
+    let pb = progress::Progress::new();
+    let skipped: Vec<&stability::Planned> = planned.iter().filter(|p| p.skip.is_some()).collect();
+    pb.note(&format!(
+        "{} runs planned ({} cases x {} back ends x {} strategies x 2 opacity models), {} skipped{}",
+        planned.len(),
+        cases.len(),
+        a.backends.len(),
+        stability::STRATEGIES.len(),
+        skipped.len(),
+        if skipped.is_empty() { "" } else { ":" }
+    ));
+    for p in &skipped {
+        pb.note(&format!(
+            "  skipping {} {} {} {}: {}",
+            p.case,
+            p.backend.name(),
+            p.strategy,
+            p.model.name(),
+            p.skip.as_deref().unwrap_or_default()
+        ));
+    }
+    let rows = stability::run_suite(&planned, a.size, |s| pb.step(s.done, s.total, s.message));
+    pb.finish();
+    let rows = rows?;
     let path = a.out_dir.join("stability.json");
     std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
         .with_context(|| format!("writing {}", path.display()))?;
@@ -346,6 +357,13 @@ fn run(cli: Cli) -> Result<()> {
                 threads: a.threads,
                 ..RenderOptions::default()
             };
+            eprintln!(
+                "timing the CPU A-buffer on {} at {}x{} ({} renders, the best kept), then a copy of 256 MiB per thread",
+                a.scene,
+                a.size.0,
+                a.size.1,
+                a.repeat.max(1) + 1
+            );
             let t = oit::compare::throughput::measure(&scene, &opts, a.repeat)?;
             println!("{}", serde_json::to_string_pretty(&t)?);
             println!(

@@ -4,8 +4,10 @@
 //! `--scale PARAM=V1,V2,...`, a scaling study instead (`scale.*`).
 
 use anyhow::{Context, Result};
+use super::progress::Progress;
 use oit::compare::scale::{self, SIZE_PARAM};
-use oit::compare::sweep::{self, Step};
+use oit::compare::study::{Step, DRAWS_PLOTS};
+use oit::compare::sweep;
 use oit::{Backend, RenderOptions};
 use std::path::PathBuf;
 
@@ -37,12 +39,17 @@ pub struct Args {
     pub out_dir: PathBuf,
 }
 
-/// Feeds library progress to a bar.
-fn on_step(pb: &indicatif::ProgressBar) -> impl FnMut(Step<'_>) + '_ {
-    move |s| {
-        pb.set_length(s.total as u64);
-        pb.set_position(s.done as u64);
-        pb.set_message(s.message.to_string());
+/// Feeds library progress to the bar or the lines.
+fn on_step(pb: &Progress) -> impl FnMut(Step<'_>) + '_ {
+    move |s| pb.step(s.done, s.total, s.message)
+}
+
+/// Says up front what the run will write, when the build draws no plots.
+fn plot_note(pb: &Progress, stem: &str) {
+    if !DRAWS_PLOTS {
+        pb.note(&format!(
+            "built without the `plots` feature: no {stem}.svg or {stem}.png"
+        ));
     }
 }
 
@@ -54,10 +61,11 @@ pub fn run(args: Args) -> Result<()> {
         height,
         ..RenderOptions::default()
     };
-    // Hidden when stderr is not a terminal (indicatif's stderr target checks).
-    let pb = super::progress_bar(0);
+    // A bar on a terminal, a line per run otherwise.
+    let pb = Progress::new();
     if let Some(spec) = &args.scale {
         let (param, values) = scale::parse_scale(spec)?;
+        plot_note(&pb, "scale");
         let force_alpha = args.force_alpha;
         let study = scale::run_scale(
             &args.scene,
@@ -75,7 +83,7 @@ pub fn run(args: Args) -> Result<()> {
             on_step(&pb),
         )
         .with_context(|| format!("scaling '{}' by {param}", args.scene));
-        pb.finish_and_clear();
+        pb.finish();
         let study = study?;
         let files = study.write(&args.out_dir)?;
         let size_note = if param == SIZE_PARAM {
@@ -94,6 +102,7 @@ pub fn run(args: Args) -> Result<()> {
         return Ok(());
     }
     let scene = super::load_scene(&args.scene, args.force_alpha)?;
+    plot_note(&pb, "sweep");
     let result = sweep::run_sweep(
         &scene,
         &args.scene,
@@ -103,7 +112,7 @@ pub fn run(args: Args) -> Result<()> {
         on_step(&pb),
     )
     .with_context(|| format!("sweeping strategies on '{}'", args.scene));
-    pb.finish_and_clear();
+    pb.finish();
     let result = result?;
     let files = result.write(&args.out_dir)?;
     println!(

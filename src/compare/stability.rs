@@ -15,7 +15,15 @@
 //! 5e-4 relative, and the measured error is far below it (see the README).
 //! No compensated or log-space accumulation is used: the measurements did
 //! not call for it.
+//!
+//! **What the suite leaves out, said before it starts.** [`plan`] lists
+//! every run and marks those it skips with the reason: peeling a stack of N
+//! layers draws the stack once per layer, N² layer draws, and on the GPU a
+//! run over [`GPU_PEEL_DRAW_BUDGET`] draws is skipped unless asked for (the
+//! `deep` case: 4096 layers, 16.8M draws, about 15 minutes a run on
+//! lavapipe). Skipped runs stay in the rows, with `error` saying why.
 
+use super::study::Step;
 use crate::error::Result;
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::extreme::LayerStack;
@@ -53,6 +61,74 @@ pub const STRATEGIES: [Strategy; 5] = [
     Strategy::PainterTriangle,
     Strategy::Auto,
 ];
+
+/// Layer draws above which the suite skips a GPU peel unless asked for.
+/// Measured on lavapipe at 8x8 (2 cores): peeling 256 layers (65,536 draws)
+/// takes 3.6 s a run, 64 layers 0.35 s; the time grows with the draws, so
+/// this budget (512 layers) is about 15 s a run and `deep`'s 4096 layers
+/// about 15 minutes.
+pub const GPU_PEEL_DRAW_BUDGET: u64 = 1 << 18;
+
+/// One run of the suite, planned.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planned {
+    /// Case (preset spec).
+    pub case: String,
+    /// Back end.
+    pub backend: Backend,
+    /// Strategy.
+    pub strategy: Strategy,
+    /// Opacity model.
+    pub model: OpacityModel,
+    /// Why it is skipped, if it is.
+    pub skip: Option<String>,
+}
+
+/// Layer draws of peeling `case`: the square of its layer count (`None` for
+/// a case that is not a layer stack).
+pub fn peel_draws(case: &str) -> Result<Option<u64>> {
+    Ok(presets::extreme_spec(case)?.map(|s| (s.layers.len() as u64).pow(2)))
+}
+
+/// Every run of `cases` on `backends` ([`STRATEGIES`], both opacity
+/// models), case by case; with `full` false, GPU peels over
+/// [`GPU_PEEL_DRAW_BUDGET`] are marked skipped. Errors on a case that does
+/// not parse.
+pub fn plan(cases: &[&str], backends: &[Backend], full: bool) -> Result<Vec<Planned>> {
+    let mut out = Vec::new();
+    for &case in cases {
+        let draws = peel_draws(case)?;
+        for &backend in backends {
+            for strategy in STRATEGIES {
+                let skip = match (strategy, draws) {
+                    (Strategy::Peel { .. }, Some(d))
+                        if !full
+                            && crate::resolve_backend(backend) == Backend::Gpu
+                            && d > GPU_PEEL_DRAW_BUDGET =>
+                    {
+                        Some(format!(
+                            "peeling {} layers on the GPU is {d} layer draws, over the budget of {GPU_PEEL_DRAW_BUDGET} \
+                             (about 15 s a run on lavapipe; this one about {} min); --full runs it",
+                            (d as f64).sqrt().round(),
+                            (15.0 * d as f64 / GPU_PEEL_DRAW_BUDGET as f64 / 60.0).ceil()
+                        ))
+                    }
+                    _ => None,
+                };
+                for model in OpacityModel::ALL {
+                    out.push(Planned {
+                        case: case.to_string(),
+                        backend,
+                        strategy,
+                        model,
+                        skip: skip.clone(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
 
 /// The closed-form RGBA of a stack over the premultiplied `background`, in f64.
 pub fn closed_form(stack: &LayerStack, model: OpacityModel, background: [f32; 4]) -> [f64; 4] {
@@ -120,6 +196,24 @@ pub struct StabilityRow {
     pub error: Option<String>,
 }
 
+impl StabilityRow {
+    /// The row of a run not (yet) made: nothing measured.
+    fn empty(case: &str, strategy: Strategy, backend: Backend, model: OpacityModel) -> StabilityRow {
+        StabilityRow {
+            case: case.to_string(),
+            strategy: strategy.label(),
+            backend: backend.name().into(),
+            opacity: model.name().into(),
+            max_abs_error: None,
+            non_finite: 0,
+            negative: 0,
+            above_one_alpha: 0,
+            time_ms: 0.0,
+            error: None,
+        }
+    }
+}
+
 /// Runs one case with one strategy, back end and model at `size`.
 pub fn run_case(
     case: &str,
@@ -139,18 +233,7 @@ pub fn run_case(
         background: [0.0, 0.0, 0.0, 0.0],
         ..RenderOptions::default()
     };
-    let mut row = StabilityRow {
-        case: case.to_string(),
-        strategy: strategy.label(),
-        backend: backend.name().into(),
-        opacity: model.name().into(),
-        max_abs_error: None,
-        non_finite: 0,
-        negative: 0,
-        above_one_alpha: 0,
-        time_ms: 0.0,
-        error: None,
-    };
+    let mut row = StabilityRow::empty(case, strategy, backend, model);
     let frame = match crate::render(&scene, &opts) {
         Ok(f) => f,
         Err(e) => {
@@ -180,28 +263,39 @@ pub fn run_case(
     Ok(row)
 }
 
-/// Runs `cases` (usually [`CASES`]: the whole suite); `progress` is called
-/// before each render.
+/// Runs the planned runs ([`plan`]) at `size`; a skipped run becomes a row
+/// whose `error` says `skipped: <why>`. `progress` hears of every run before
+/// it starts (`done` runs finished of `total`).
 pub fn run_suite(
-    cases: &[&str],
-    backends: &[Backend],
+    planned: &[Planned],
     size: (u32, u32),
-    mut progress: impl FnMut(&str),
+    mut progress: impl FnMut(Step<'_>),
 ) -> Result<Vec<StabilityRow>> {
-    let mut rows = Vec::new();
-    for &case in cases {
-        for &backend in backends {
-            for strategy in STRATEGIES {
-                for model in OpacityModel::ALL {
-                    progress(&format!(
-                        "{case} {} {strategy} {}",
-                        backend.name(),
-                        model.name()
-                    ));
-                    rows.push(run_case(case, strategy, backend, model, size)?);
-                }
-            }
-        }
+    let mut rows = Vec::with_capacity(planned.len());
+    for (i, p) in planned.iter().enumerate() {
+        let what = format!(
+            "{} {} {} {}",
+            p.case,
+            p.backend.name(),
+            p.strategy,
+            p.model.name()
+        );
+        let message = match &p.skip {
+            Some(why) => format!("{what}: skipped ({why})"),
+            None => what,
+        };
+        progress(Step {
+            done: i,
+            total: planned.len(),
+            message: &message,
+        });
+        rows.push(match &p.skip {
+            None => run_case(&p.case, p.strategy, p.backend, p.model, size)?,
+            Some(why) => StabilityRow {
+                error: Some(format!("skipped: {why}")),
+                ..StabilityRow::empty(&p.case, p.strategy, p.backend, p.model)
+            },
+        });
     }
     Ok(rows)
 }
