@@ -24,7 +24,7 @@ fn identical_frames_have_no_error() {
     assert_eq!(s.psnr_db, None);
     assert_eq!(s.bad_pixels, 0);
     assert_eq!(s.non_finite, 0);
-    assert_eq!(s.flip, 0.0);
+    assert_eq!(s.flip, Some(0.0));
 }
 
 #[test]
@@ -42,7 +42,8 @@ fn one_channel_off_by_half() {
     // psnr = 10 log10(256); tolerance: f64 rounding of log10.
     let psnr = s.psnr_db.unwrap();
     assert!((psnr - 10.0 * 256f64.log10()).abs() < 1e-12, "{psnr}");
-    assert!(s.flip > 0.0 && s.flip <= 1.0, "{}", s.flip);
+    let flip = s.flip.expect("built with the flip feature");
+    assert!(flip > 0.0 && flip <= 1.0, "{flip}");
 }
 
 #[test]
@@ -72,7 +73,7 @@ fn non_finite_values_are_reported_not_propagated() {
         "{}",
         s.rmse
     );
-    for v in [s.rmse, s.max_abs, s.mean_abs, s.flip, s.psnr_db.unwrap()] {
+    for v in [s.rmse, s.max_abs, s.mean_abs, s.flip.unwrap(), s.psnr_db.unwrap()] {
         assert!(v.is_finite(), "{s:?}");
     }
 }
@@ -98,7 +99,8 @@ fn flip_handles_tiny_frames() {
         let mut test = reference.clone();
         test.pixels[0] = [1.0, 0.0, 0.0, 1.0];
         let s = compare(&test, &reference).unwrap();
-        assert!(s.flip.is_finite() && s.flip > 0.0, "{w}x{h}: {}", s.flip);
+        let flip = s.flip.expect("built with the flip feature");
+        assert!(flip.is_finite() && flip > 0.0, "{w}x{h}: {flip}");
     }
 }
 

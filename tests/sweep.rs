@@ -2,9 +2,8 @@
 //! front on hand-made points, the peeling knobs, a tiny sweep and a tiny
 //! scaling study that write every file, and the `oit sweep` command.
 
-use oit::compare::plot::{SCALE_SIZE, SWEEP_SIZE};
-use oit::compare::scale::{self, run_scale, Scale};
-use oit::compare::sweep::{self, pareto_front, peel_knobs, run_sweep, Sweep};
+use oit::compare::scale::{self, run_scale, Scale, PLOT_SIZE as SCALE_SIZE};
+use oit::compare::sweep::{self, pareto_front, peel_knobs, run_sweep, Sweep, PLOT_SIZE as SWEEP_SIZE};
 use oit::scene::presets;
 use oit::{Backend, RenderOptions};
 use std::path::{Path, PathBuf};
@@ -419,7 +418,7 @@ fn scale_by_size_keeps_the_scene_and_squares_the_frame() {
 }
 
 #[test]
-fn cli_sweep_writes_files_and_draws_no_bar_off_a_terminal() {
+fn cli_sweep_writes_files_and_a_line_per_run_off_a_terminal() {
     let dir = temp_dir("cli-sweep");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_oit"))
         .args([
@@ -440,13 +439,21 @@ fn cli_sweep_writes_files_and_draws_no_bar_off_a_terminal() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stdout}\n{stderr}");
-    // stderr is a pipe here: indicatif's stderr target draws nothing. The
-    // Vulkan loader's "XDG_RUNTIME_DIR is invalid" lines are noise, not ours.
+    // stderr is a pipe here: no bar (no carriage return, no escape code),
+    // one line per step instead: the reference, then 2 back ends x 7
+    // strategies (abuffer, auto, 2 painters, peel, peel:1, peel:2: depth
+    // complexity 2) x 2 opacity models, then "done". The Vulkan loader's
+    // "XDG_RUNTIME_DIR is invalid" lines are noise, not ours.
     let ours: Vec<&str> = stderr
         .lines()
         .filter(|l| !l.contains("XDG_RUNTIME_DIR"))
         .collect();
-    assert!(ours.is_empty(), "{ours:?}");
+    assert!(!stderr.contains(['\r', '\u{1b}']), "{stderr:?}");
+    let total = 1 + 2 * 7 * 2;
+    assert_eq!(ours.len(), total + 1, "{ours:#?}");
+    assert_eq!(ours[0], format!("[1/{total}] reference (cpu abuffer exact)"));
+    assert!(ours.iter().any(|l| l.ends_with("] gpu peel:2-linear")), "{ours:#?}");
+    assert_eq!(ours[total], format!("[{total}/{total}] done"));
     assert!(
         stdout.contains("abuffer-exact") && stdout.contains("peel:2-linear"),
         "{stdout}"
