@@ -35,7 +35,9 @@
 //! red), the most common error of a wrong compositing order.
 
 use crate::error::{Error, Result};
-use crate::frame::{linear_to_srgb, Frame};
+#[cfg(feature = "flip")]
+use crate::frame::linear_to_srgb;
+use crate::frame::Frame;
 
 /// A pixel is bad when its largest channel error exceeds this: one step of an
 /// 8-bit channel.
@@ -210,4 +212,15 @@ fn flip_mean(test: &Frame, reference: &Frame) -> Option<f64> {
         .map(|&v| if v.is_finite() { f64::from(v) } else { 1.0 })
         .sum();
     Some(sum / values.len() as f64)
+}
+
+#[cfg(all(test, not(feature = "flip")))]
+mod tests {
+    #[test]
+    fn without_the_flip_feature_flip_is_absent_not_zero() {
+        let reference = crate::Frame::filled(2, 2, [0.5; 4]);
+        let mut test = reference.clone();
+        test.pixels[0] = [1.0, 0.0, 0.0, 1.0];
+        assert_eq!(super::compare(&test, &reference).unwrap().flip, None);
+    }
 }

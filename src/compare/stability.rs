@@ -326,4 +326,28 @@ mod tests {
             assert!((a - b).abs() < 5e-8, "{r:?}");
         }
     }
+
+    #[test]
+    fn plan_skips_only_gpu_peels_over_the_budget_unless_full() {
+        // 512 layers: 2^18 draws, at the budget (kept); 513: over it.
+        let cases = ["deep:layers=512", "deep:layers=513", "coplanar"];
+        let backends = [Backend::Cpu, Backend::Gpu];
+        let p = plan(&cases, &backends, false).unwrap();
+        assert_eq!(p.len(), 3 * 2 * STRATEGIES.len() * 2);
+        let skipped: Vec<(&str, Backend, Strategy)> = p
+            .iter()
+            .filter(|r| r.skip.is_some())
+            .map(|r| (r.case.as_str(), r.backend, r.strategy))
+            .collect();
+        let peel = Strategy::Peel { max_layers: None };
+        assert_eq!(
+            skipped,
+            [("deep:layers=513", Backend::Gpu, peel); 2],
+            "{skipped:?}"
+        );
+        let why = p.iter().find_map(|r| r.skip.as_deref()).unwrap();
+        assert!(why.contains("263169 layer draws") && why.contains("--full"), "{why}");
+        assert!(plan(&cases, &backends, true).unwrap().iter().all(|r| r.skip.is_none()));
+        assert!(plan(&["nonsense"], &backends, false).is_err());
+    }
 }

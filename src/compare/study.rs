@@ -259,19 +259,21 @@ pub fn write_study(
         source,
     })?;
     let path = |ext: &str| out_dir.join(format!("{stem}.{ext}"));
-    let mut paths = vec![path("json"), path("csv")];
-    write_json(&paths[0], value)?;
-    write_file(&paths[1], csv)?;
+    let (json_path, csv_path) = (path("json"), path("csv"));
+    write_json(&json_path, value)?;
+    write_file(&csv_path, csv)?;
     #[cfg(feature = "plots")]
     {
         let (svg, png) = (path("svg"), path("png"));
         write_file(&svg, super::plot::svg(plot)?)?;
         super::plot::save_png(&super::plot::png(plot)?, &png)?;
-        paths.extend([svg, png]);
+        Ok(vec![json_path, csv_path, svg, png])
     }
     #[cfg(not(feature = "plots"))]
-    let _ = plot;
-    Ok(paths)
+    {
+        let _ = plot; // drawn only with the `plots` feature
+        Ok(vec![json_path, csv_path])
+    }
 }
 
 /// Whether this build draws plots (the `plots` feature): when not, studies
