@@ -207,12 +207,24 @@ fn stability_says_its_skips_up_front_and_a_line_per_run_off_a_terminal() {
         .collect();
     // 2 cases x 1 back end x 5 strategies x 2 models; peeling 1024 layers is
     // 1024^2 = 2^20 layer draws, over the GPU budget of 2^18: both peels skipped.
-    assert!(ours[0].starts_with("20 runs planned") && ours[0].contains("2 skipped"), "{ours:#?}");
-    assert!(ours[1].starts_with("  skipping deep:layers=1024 gpu peel exact: "), "{ours:#?}");
-    assert!(ours[2].starts_with("  skipping deep:layers=1024 gpu peel linear: "), "{ours:#?}");
+    assert!(
+        ours[0].starts_with("20 runs planned") && ours[0].contains("2 skipped"),
+        "{ours:#?}"
+    );
+    assert!(
+        ours[1].starts_with("  skipping deep:layers=1024 gpu peel exact: "),
+        "{ours:#?}"
+    );
+    assert!(
+        ours[2].starts_with("  skipping deep:layers=1024 gpu peel linear: "),
+        "{ours:#?}"
+    );
     let lines: Vec<&&str> = ours.iter().filter(|l| l.starts_with('[')).collect();
     assert_eq!(lines.len(), 20, "{ours:#?}");
-    assert!(lines[0].starts_with("[1/20] deep:layers=1024 gpu abuffer exact"), "{ours:#?}");
+    assert!(
+        lines[0].starts_with("[1/20] deep:layers=1024 gpu abuffer exact"),
+        "{ours:#?}"
+    );
     assert!(!stderr.contains(['\r', '\u{1b}']), "{stderr:?}");
     let rows: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("stability.json")).unwrap()).unwrap();
@@ -220,7 +232,11 @@ fn stability_says_its_skips_up_front_and_a_line_per_run_off_a_terminal() {
     assert_eq!(rows.len(), 20);
     let skipped = rows
         .iter()
-        .filter(|r| r["error"].as_str().is_some_and(|e| e.starts_with("skipped: ")))
+        .filter(|r| {
+            r["error"]
+                .as_str()
+                .is_some_and(|e| e.starts_with("skipped: "))
+        })
         .count();
     assert_eq!(skipped, 2);
     std::fs::remove_dir_all(&d).unwrap();

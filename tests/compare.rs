@@ -73,7 +73,13 @@ fn non_finite_values_are_reported_not_propagated() {
         "{}",
         s.rmse
     );
-    for v in [s.rmse, s.max_abs, s.mean_abs, s.flip.unwrap(), s.psnr_db.unwrap()] {
+    for v in [
+        s.rmse,
+        s.max_abs,
+        s.mean_abs,
+        s.flip.unwrap(),
+        s.psnr_db.unwrap(),
+    ] {
         assert!(v.is_finite(), "{s:?}");
     }
 }

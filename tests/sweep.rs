@@ -3,7 +3,9 @@
 //! scaling study that write every file, and the `oit sweep` command.
 
 use oit::compare::scale::{self, run_scale, Scale, PLOT_SIZE as SCALE_SIZE};
-use oit::compare::sweep::{self, pareto_front, peel_knobs, run_sweep, Sweep, PLOT_SIZE as SWEEP_SIZE};
+use oit::compare::sweep::{
+    self, pareto_front, peel_knobs, run_sweep, Sweep, PLOT_SIZE as SWEEP_SIZE,
+};
 use oit::scene::presets;
 use oit::{Backend, RenderOptions};
 use std::path::{Path, PathBuf};
@@ -451,8 +453,14 @@ fn cli_sweep_writes_files_and_a_line_per_run_off_a_terminal() {
     assert!(!stderr.contains(['\r', '\u{1b}']), "{stderr:?}");
     let total = 1 + 2 * 7 * 2;
     assert_eq!(ours.len(), total + 1, "{ours:#?}");
-    assert_eq!(ours[0], format!("[1/{total}] reference (cpu abuffer exact)"));
-    assert!(ours.iter().any(|l| l.ends_with("] gpu peel:2-linear")), "{ours:#?}");
+    assert_eq!(
+        ours[0],
+        format!("[1/{total}] reference (cpu abuffer exact)")
+    );
+    assert!(
+        ours.iter().any(|l| l.ends_with("] gpu peel:2-linear")),
+        "{ours:#?}"
+    );
     assert_eq!(ours[total], format!("[{total}/{total}] done"));
     assert!(
         stdout.contains("abuffer-exact") && stdout.contains("peel:2-linear"),

@@ -22,9 +22,9 @@
 //!    left out; bar and ticks stay, and the full-scale tick is the run's
 //!    `max_abs` in `report.json` (unless a scale was given).
 
+use super::metrics::{check_same_size, pixel_error};
 #[cfg(feature = "plots")]
 use super::text;
-use super::metrics::{check_same_size, pixel_error};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 use image::{Rgba, RgbaImage};

@@ -49,6 +49,7 @@ use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
 use report::{ReferenceInfo, Report, RunReport};
+pub use report::RunSpec;
 use std::path::Path;
 
 pub use errormap::error_map;
@@ -57,31 +58,6 @@ pub use report::format_table;
 
 /// File stem of the reference render.
 pub const REFERENCE_STEM: &str = "reference";
-
-/// One render to compare with the reference.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RunSpec {
-    /// Name in the report and (made file-safe) in file names.
-    pub label: String,
-    /// Back end.
-    pub backend: Backend,
-    /// Compositing strategy.
-    pub strategy: Strategy,
-    /// Opacity model.
-    pub opacity: OpacityModel,
-}
-
-impl RunSpec {
-    /// A run labelled `<strategy>-<opacity>`, e.g. `peel:4-exact`.
-    pub fn new(backend: Backend, strategy: Strategy, opacity: OpacityModel) -> RunSpec {
-        RunSpec {
-            label: format!("{}-{}", strategy.label(), opacity.name()),
-            backend,
-            strategy,
-            opacity,
-        }
-    }
-}
 
 /// Which opacity models a run set covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -345,7 +345,11 @@ fn draw<DB: DrawingBackend>(
             .draw_series(LineSeries::new(pts, line))?
             .label(s.label.clone())
             .legend(move |(x, y)| {
-                let stroke = if joined { vec![(-12, 0), (12, 0)] } else { Vec::new() };
+                let stroke = if joined {
+                    vec![(-12, 0), (12, 0)]
+                } else {
+                    Vec::new()
+                };
                 // Hollow: a white shape inside the coloured one.
                 let inner = if filled { 0 } else { 3 };
                 EmptyElement::at((x, y))

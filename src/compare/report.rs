@@ -44,11 +44,35 @@
 //! | `explain` | string, only for `auto` | why it chose it |
 
 use super::metrics::ErrorStats;
-use super::RunSpec;
 use crate::frame::{Frame, RenderStats};
 use crate::options::{Backend, Strategy};
 use crate::shading::opacity::OpacityModel;
 use serde::{Deserialize, Serialize};
+
+/// One render to compare with the reference.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunSpec {
+    /// Name in the report and (made file-safe) in file names.
+    pub label: String,
+    /// Back end.
+    pub backend: Backend,
+    /// Compositing strategy.
+    pub strategy: Strategy,
+    /// Opacity model.
+    pub opacity: OpacityModel,
+}
+
+impl RunSpec {
+    /// A run labelled `<strategy>-<opacity>`, e.g. `peel:4-exact`.
+    pub fn new(backend: Backend, strategy: Strategy, opacity: OpacityModel) -> RunSpec {
+        RunSpec {
+            label: format!("{}-{}", strategy.label(), opacity.name()),
+            backend,
+            strategy,
+            opacity,
+        }
+    }
+}
 
 /// The whole report (see the module docs for the JSON form).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

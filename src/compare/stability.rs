@@ -198,7 +198,12 @@ pub struct StabilityRow {
 
 impl StabilityRow {
     /// The row of a run not (yet) made: nothing measured.
-    fn empty(case: &str, strategy: Strategy, backend: Backend, model: OpacityModel) -> StabilityRow {
+    fn empty(
+        case: &str,
+        strategy: Strategy,
+        backend: Backend,
+        model: OpacityModel,
+    ) -> StabilityRow {
         StabilityRow {
             case: case.to_string(),
             strategy: strategy.label(),
@@ -346,8 +351,14 @@ mod tests {
             "{skipped:?}"
         );
         let why = p.iter().find_map(|r| r.skip.as_deref()).unwrap();
-        assert!(why.contains("263169 layer draws") && why.contains("--full"), "{why}");
-        assert!(plan(&cases, &backends, true).unwrap().iter().all(|r| r.skip.is_none()));
+        assert!(
+            why.contains("263169 layer draws") && why.contains("--full"),
+            "{why}"
+        );
+        assert!(plan(&cases, &backends, true)
+            .unwrap()
+            .iter()
+            .all(|r| r.skip.is_none()));
         assert!(plan(&["nonsense"], &backends, false).is_err());
     }
 }

@@ -289,31 +289,34 @@ impl Sweep {
     /// is an empty cell.
     pub fn to_csv(&self) -> String {
         let opt = csv_opt;
-        study::csv(&CSV_COLUMNS, self.runs.iter().map(|r| {
-            vec![
-                csv_cell(&r.measures.label),
-                csv_cell(&r.measures.backend),
-                csv_cell(&r.measures.strategy),
-                csv_cell(&r.measures.opacity),
-                r.measures.time_ms.to_string(),
-                r.time_ms_min.to_string(),
-                r.time_ms_max.to_string(),
-                opt(r.measures.gpu_time_ms),
-                r.measures.rmse.to_string(),
-                r.measures.max_abs.to_string(),
-                opt(r.measures.psnr_db),
-                r.measures.bad_pixels.to_string(),
-                opt(r.measures.flip),
-                r.measures.mean_abs.to_string(),
-                r.measures.non_finite.to_string(),
-                r.measures.fragments.to_string(),
-                r.measures.peak_bytes.to_string(),
-                r.measures.layers.to_string(),
-                r.measures.left_out.to_string(),
-                csv_cell(r.auto_chosen.as_deref().unwrap_or("")),
-                r.pareto.to_string(),
-            ]
-        }))
+        study::csv(
+            &CSV_COLUMNS,
+            self.runs.iter().map(|r| {
+                vec![
+                    csv_cell(&r.measures.label),
+                    csv_cell(&r.measures.backend),
+                    csv_cell(&r.measures.strategy),
+                    csv_cell(&r.measures.opacity),
+                    r.measures.time_ms.to_string(),
+                    r.time_ms_min.to_string(),
+                    r.time_ms_max.to_string(),
+                    opt(r.measures.gpu_time_ms),
+                    r.measures.rmse.to_string(),
+                    r.measures.max_abs.to_string(),
+                    opt(r.measures.psnr_db),
+                    r.measures.bad_pixels.to_string(),
+                    opt(r.measures.flip),
+                    r.measures.mean_abs.to_string(),
+                    r.measures.non_finite.to_string(),
+                    r.measures.fragments.to_string(),
+                    r.measures.peak_bytes.to_string(),
+                    r.measures.layers.to_string(),
+                    r.measures.left_out.to_string(),
+                    csv_cell(r.auto_chosen.as_deref().unwrap_or("")),
+                    r.pareto.to_string(),
+                ]
+            }),
+        )
     }
 
     /// Writes `sweep.json`, `sweep.csv` and (with the `plots` feature)

@@ -3,8 +3,8 @@
 //! the error-against-time plot (`sweep.svg`, `sweep.png`); with
 //! `--scale PARAM=V1,V2,...`, a scaling study instead (`scale.*`).
 
-use anyhow::{Context, Result};
 use super::progress::Progress;
+use anyhow::{Context, Result};
 use oit::compare::scale::{self, SIZE_PARAM};
 use oit::compare::study::{Step, DRAWS_PLOTS};
 use oit::compare::sweep;
