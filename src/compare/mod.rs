@@ -48,8 +48,8 @@ use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
-use report::{ReferenceInfo, Report, RunReport};
 pub use report::RunSpec;
+use report::{ReferenceInfo, Report, RunReport};
 use std::path::Path;
 
 pub use errormap::error_map;

@@ -12,7 +12,7 @@
 
 use crate::composite::abuffer::BYTES_PER_FRAGMENT;
 use crate::error::Result;
-use crate::options::{RenderOptions, Strategy};
+use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -56,20 +56,20 @@ pub fn copy_bandwidth(threads: usize, bytes: usize, passes: usize) -> f64 {
     (2 * n * 8 * threads) as f64 / best
 }
 
-/// Measures the A-buffer on `scene` with `opts` (strategy forced to the
-/// A-buffer, exact opacity as given) and the bandwidth, both on `threads`
-/// workers (`None`: one per core).
+/// Measures the CPU A-buffer on `scene` with `opts` (back end forced to the
+/// CPU, strategy to the A-buffer, opacity as given) and the bandwidth, both
+/// on `threads` workers (`None`: one per core).
 pub fn measure(scene: &Scene, opts: &RenderOptions, repeat: usize) -> Result<Throughput> {
-    let renderer = crate::cpu::CpuRenderer::new(opts.threads)?;
     let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
     let o = RenderOptions {
+        backend: Backend::Cpu,
         strategy: Strategy::ABuffer,
         ..opts.clone()
     };
     let mut best = f64::INFINITY;
     let mut fragments = 0;
     for _ in 0..repeat.max(1) + 1 {
-        let f = renderer.render(scene, &o)?;
+        let f = crate::render(scene, &o)?;
         best = best.min(f.timing.wall_ms);
         fragments = f.stats.fragments;
     }
