@@ -22,7 +22,7 @@
 //!    the study.
 //! 4. **Files.** A study writes `STEM.json` and `STEM.csv`, and with the
 //!    `plots` feature `STEM.svg` and `STEM.png` drawn from its
-//!    [`Plot`](super::series::Plot); without it the plot files are not
+//!    [`Plot`]; without it the plot files are not
 //!    written and [`write_study`] returns only the paths it wrote.
 
 use super::series::Plot;
