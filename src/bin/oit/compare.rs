@@ -45,6 +45,9 @@ pub fn run(args: Args) -> Result<()> {
         height,
         ..RenderOptions::default()
     };
+    if !compare::metrics::MEASURES_FLIP {
+        eprintln!("{}", super::NO_FLIP_NOTE);
+    }
     let runs = compare::run_set(args.backend, args.strategies.as_deref(), args.opacity);
     let report =
         compare::run_comparison(&scene, &args.scene, &base, &runs, &args.out_dir, |line| {

@@ -140,6 +140,10 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
     oit::options::parse_size(s).map_err(|e| e.to_string())
 }
 
+/// The line a study prints up front when the build leaves FLIP out.
+pub const NO_FLIP_NOTE: &str =
+    "built without the `flip` feature: FLIP is not measured (absent from the JSON, empty in the CSV, `-` in tables)";
+
 /// Loads a preset or a glTF file.
 pub fn load_scene(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
     let path = Path::new(spec);

@@ -44,8 +44,12 @@ fn on_step(pb: &Progress) -> impl FnMut(Step<'_>) + '_ {
     move |s| pb.step(s.done, s.total, s.message)
 }
 
-/// Says up front what the run will write, when the build draws no plots.
+/// Says up front what the run leaves out: plots and FLIP, when the build
+/// lacks their features.
 fn plot_note(pb: &Progress, stem: &str) {
+    if !oit::compare::metrics::MEASURES_FLIP && stem == "sweep" {
+        pb.note(super::NO_FLIP_NOTE);
+    }
     if !DRAWS_PLOTS {
         pb.note(&format!(
             "built without the `plots` feature: no {stem}.svg or {stem}.png"
