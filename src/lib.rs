@@ -34,9 +34,11 @@ pub mod options;
 pub mod pipeline;
 pub mod scene;
 pub mod shading;
-pub mod stability;
 pub mod strategy;
 pub mod vertex;
+/// The extreme suite, kept at the crate root for the CLI and the tests (it
+/// lives with the other studies, in [`compare::stability`]).
+pub use compare::stability;
 
 pub use error::{Error, Result};
 

@@ -22,22 +22,33 @@
 //!    other error ends the comparison.
 //! 3. Labels must give distinct file names, none of them `reference`.
 //!
-//! Error against run time, every strategy and knob timed: [`sweep`]; how
-//! each strategy's cost grows with the work: [`scale`]; their plots: [`plot`].
+//! The studies: error against run time, every strategy and knob timed:
+//! [`sweep`]; how each strategy's cost grows with the work: [`scale`]; the
+//! extreme suite against closed forms: [`stability`]. Sweep and scale fill
+//! in one skeleton, [`study`] (timing, medians, skips, CSV, files), and
+//! describe their plots as plain data series ([`series`]), which `plot`
+//! draws (`plots` feature). Imports run one way: `sweep`, `scale` ->
+//! `study`, `series` -> nothing of the studies; `plot` -> `series`, `text`.
 
 pub mod errormap;
-pub mod font;
 pub mod metrics;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod report;
 pub mod scale;
+pub mod series;
+pub mod stability;
+pub mod study;
 pub mod sweep;
+#[cfg(feature = "plots")]
+pub mod text;
 pub mod throughput;
 
 use crate::error::{Error, Result};
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
+pub use report::RunSpec;
 use report::{ReferenceInfo, Report, RunReport};
 use std::path::Path;
 
@@ -47,31 +58,6 @@ pub use report::format_table;
 
 /// File stem of the reference render.
 pub const REFERENCE_STEM: &str = "reference";
-
-/// One render to compare with the reference.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RunSpec {
-    /// Name in the report and (made file-safe) in file names.
-    pub label: String,
-    /// Back end.
-    pub backend: Backend,
-    /// Compositing strategy.
-    pub strategy: Strategy,
-    /// Opacity model.
-    pub opacity: OpacityModel,
-}
-
-impl RunSpec {
-    /// A run labelled `<strategy>-<opacity>`, e.g. `peel:4-exact`.
-    pub fn new(backend: Backend, strategy: Strategy, opacity: OpacityModel) -> RunSpec {
-        RunSpec {
-            label: format!("{}-{}", strategy.label(), opacity.name()),
-            backend,
-            strategy,
-            opacity,
-        }
-    }
-}
 
 /// Which opacity models a run set covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
