@@ -6,12 +6,15 @@ mod common;
 use oit::stability::{run_case, CASES};
 use oit::{Backend, OpacityModel, Strategy};
 
-const STRATEGIES: [Strategy; 4] = [
-    Strategy::ABuffer,
-    Strategy::PainterTriangle,
-    Strategy::PainterObject,
-    Strategy::Auto,
-];
+/// The suite's strategies (the strategy table's `stability` lists) but
+/// peeling, whose deep case is [`peeling_a_deep_stack_matches_the_abuffer`]
+/// (4096 layers peeled would be 4096 passes over 4096 layers).
+fn strategies() -> Vec<Strategy> {
+    oit::stability::strategies()
+        .into_iter()
+        .filter(|s| !matches!(s, Strategy::Peel { .. }))
+        .collect()
+}
 
 /// The bound on the error of `layers` compositing steps against the f64
 /// closed form. Each step rounds once (half an ulp of 1 at most), so the
@@ -47,7 +50,7 @@ fn bound(case: &str) -> f64 {
 
 fn extreme_cases_are_finite_and_close_to_closed_form(backend: Backend) {
     for case in CASES {
-        for strategy in STRATEGIES {
+        for strategy in strategies() {
             for model in OpacityModel::ALL {
                 let r = run_case(case, strategy, backend, model, (4, 4)).unwrap();
                 assert!(r.error.is_none(), "{case} {strategy}: {:?}", r.error);

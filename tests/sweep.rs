@@ -336,7 +336,8 @@ fn scale_on_stack_layers_grows_the_fragments() {
     assert_eq!(study.points[1].depth_complexity, 4);
     for p in &study.points {
         let strategies: Vec<&str> = p.runs.iter().map(|r| r.strategy.as_str()).collect();
-        assert_eq!(strategies, ["abuffer", "peel", "painter-triangle", "auto"]);
+        // The strategy table's scale lists, in table order.
+        assert_eq!(strategies, ["abuffer", "painter-triangle", "peel", "auto"]);
         for r in &p.runs {
             // Peeling counts each fragment once, not once per pass.
             assert_eq!(r.fragments, p.fragments, "{}", r.strategy);

@@ -42,6 +42,7 @@
 //! | `error_image` | string | file name of its error map, in the report's folder |
 //! | `chosen` | string, only for `auto` | the strategy `auto` ran |
 //! | `explain` | string, only for `auto` | why it chose it |
+//! | `emulated` | string, only for emulated runs | how the back end ran the strategy (its time and storage are that mechanism's) |
 
 use super::metrics::ErrorStats;
 use crate::frame::{Frame, RenderStats};
@@ -197,6 +198,11 @@ pub struct RunReport {
     /// For `auto`: why.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub explain: Option<String>,
+    /// Where the back end ran the strategy through another mechanism with
+    /// the same image (`strategy::Support::Emulated`): how. Its time and
+    /// storage are that mechanism's.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub emulated: Option<String>,
 }
 
 impl RunReport {
@@ -225,6 +231,7 @@ impl RunReport {
             error_image,
             chosen: frame.auto.as_ref().map(|c| c.chosen.label()),
             explain: frame.auto.as_ref().map(|c| c.explain.clone()),
+            emulated: frame.emulated.map(str::to_string),
         }
     }
 }
@@ -249,7 +256,12 @@ pub fn format_table(report: &Report) -> String {
         .iter()
         .map(|r| {
             [
-                r.measures.label.clone(),
+                // An emulated run is marked where its time is given: the
+                // time is the emulating mechanism's.
+                match &r.emulated {
+                    Some(_) => format!("{} (emulated)", r.measures.label),
+                    None => r.measures.label.clone(),
+                },
                 format!("{:.2}", r.measures.time_ms),
                 format!("{:.3e}", r.measures.rmse),
                 format!("{:.3e}", r.measures.max_abs),

@@ -3,7 +3,7 @@
 //!
 //! [`run_scale`] varies one parameter of a preset (`count` of `spheres`,
 //! `layers` of `stack`...) or the frame size (`size`: square frames of
-//! V x V pixels), renders every point with each of [`SCALE_STRATEGIES`]
+//! V x V pixels), renders every point with each of [`scale_strategies`]
 //! (exact opacity) on each back end, one warm-up and `repeat` timed renders
 //! as every study does ([`super::study`]), and records the median time
 //! against the number of translucent fragments in view. [`Scale::write`]
@@ -33,12 +33,10 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The strategies a scaling study times.
-pub const SCALE_STRATEGIES: [Strategy; 4] = [
-    Strategy::ABuffer,
-    Strategy::Peel { max_layers: None },
-    Strategy::PainterTriangle,
-    Strategy::Auto,
-];
+/// (The strategy table's `scale` lists, in table order.)
+pub fn scale_strategies() -> Vec<Strategy> {
+    Strategy::scale_set()
+}
 
 /// Size of the scaling plot, pixels.
 pub const PLOT_SIZE: (u32, u32) = (1100, 750);
@@ -191,7 +189,7 @@ pub fn run_scale(
     if values.is_empty() {
         return Err(Error::option("scale", "needs at least one value"));
     }
-    let per_point = backends.len() * SCALE_STRATEGIES.len() + 1;
+    let per_point = backends.len() * scale_strategies().len() + 1;
     let total = values.len() * per_point;
     let mut study = Scale {
         scene: scene_spec.into(),
@@ -230,7 +228,7 @@ pub fn run_scale(
         };
         let mut k = 1;
         for &backend in backends {
-            for strategy in SCALE_STRATEGIES {
+            for strategy in scale_strategies() {
                 let label = format!("{param}={value} {}", strategy.label());
                 progress(Step {
                     done: step(k),

@@ -54,13 +54,10 @@ pub const CASES: &[&str] = &[
 ];
 
 /// Strategies the suite runs.
-pub const STRATEGIES: [Strategy; 5] = [
-    Strategy::ABuffer,
-    Strategy::Peel { max_layers: None },
-    Strategy::PainterObject,
-    Strategy::PainterTriangle,
-    Strategy::Auto,
-];
+/// (The strategy table's `stability` lists, in table order.)
+pub fn strategies() -> Vec<Strategy> {
+    Strategy::stability_set()
+}
 
 /// Layer draws above which the suite skips a GPU peel unless asked for.
 /// Measured on lavapipe at 8x8 (2 cores): peeling 256 layers (65,536 draws)
@@ -90,7 +87,7 @@ pub fn peel_draws(case: &str) -> Result<Option<u64>> {
     Ok(presets::extreme_spec(case)?.map(|s| (s.layers.len() as u64).pow(2)))
 }
 
-/// Every run of `cases` on `backends` ([`STRATEGIES`], both opacity
+/// Every run of `cases` on `backends` ([`strategies`], both opacity
 /// models), case by case; with `full` false, GPU peels over
 /// [`GPU_PEEL_DRAW_BUDGET`] are marked skipped. Errors on a case that does
 /// not parse.
@@ -99,7 +96,7 @@ pub fn plan(cases: &[&str], backends: &[Backend], full: bool) -> Result<Vec<Plan
     for &case in cases {
         let draws = peel_draws(case)?;
         for &backend in backends {
-            for strategy in STRATEGIES {
+            for strategy in strategies() {
                 let skip = match (strategy, draws) {
                     (Strategy::Peel { .. }, Some(d))
                         if !full
@@ -338,7 +335,7 @@ mod tests {
         let cases = ["deep:layers=512", "deep:layers=513", "coplanar"];
         let backends = [Backend::Cpu, Backend::Gpu];
         let p = plan(&cases, &backends, false).unwrap();
-        assert_eq!(p.len(), 3 * 2 * STRATEGIES.len() * 2);
+        assert_eq!(p.len(), 3 * 2 * strategies().len() * 2);
         let skipped: Vec<(&str, Backend, Strategy)> = p
             .iter()
             .filter(|r| r.skip.is_some())

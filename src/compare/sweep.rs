@@ -11,7 +11,7 @@
 //!
 //! Rules:
 //!
-//! 1. **The knob.** Depth peeling's layer limit runs through [`peel_knobs`]
+//! 1. **The knob.** A strategy's knob (depth peeling's layer limit) runs through [`peel_knobs`]
 //!    of the scene's depth complexity (from [`analyze`]): 1, 2, 3, then
 //!    powers of two and their halfway points (4, 6, 8, 12, 16, 24, ...), and
 //!    the depth complexity itself, so the list grows with its logarithm
@@ -35,6 +35,7 @@ use crate::options::{Backend, RenderOptions, Strategy};
 use crate::pipeline::analysis::analyze;
 use crate::scene::Scene;
 use crate::shading::opacity::OpacityModel;
+use crate::strategy::knob_values;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -85,8 +86,9 @@ pub struct Sweep {
     pub skipped: Vec<Skipped>,
 }
 
-/// The layer limits a sweep gives depth peeling for a scene of depth
-/// complexity `max` (see rule 1 of the module docs).
+/// The values a sweep gives a knob (`peel:K`) for a scene of depth
+/// complexity `max` (see rule 1 of the module docs; the strategy table's
+/// [`knob_values`]).
 ///
 /// ```
 /// use oit::compare::sweep::peel_knobs;
@@ -95,35 +97,14 @@ pub struct Sweep {
 /// assert!(peel_knobs(0).is_empty());
 /// ```
 pub fn peel_knobs(max: u32) -> Vec<u32> {
-    let mut k: Vec<u32> = vec![1, 2, 3];
-    let mut p = 4u64;
-    while p <= u64::from(max) {
-        k.push(p as u32);
-        k.push((p + p / 2).min(u64::from(u32::MAX)) as u32);
-        p *= 2;
-    }
-    k.retain(|&v| v <= max);
-    if max > 0 && k.last() != Some(&max) {
-        k.push(max);
-    }
-    k
+    knob_values(max)
 }
 
-/// The strategies of a sweep, for a scene of depth complexity `max`:
-/// `abuffer`, `auto`, both painters, `peel`, then `peel:K` for every K of
-/// [`peel_knobs`].
+/// The strategies of a sweep, for a scene of depth complexity `max`: the
+/// strategy table's sweep lists and every knob turned through
+/// [`peel_knobs`] (`Strategy::sweep_set`).
 pub fn sweep_strategies(max: u32) -> Vec<Strategy> {
-    let mut s = vec![
-        Strategy::ABuffer,
-        Strategy::Auto,
-        Strategy::PainterObject,
-        Strategy::PainterTriangle,
-        Strategy::Peel { max_layers: None },
-    ];
-    s.extend(peel_knobs(max).into_iter().map(|k| Strategy::Peel {
-        max_layers: Some(k),
-    }));
-    s
+    Strategy::sweep_set(max)
 }
 
 /// Which of the points `(time, error)` are on their Pareto front, where

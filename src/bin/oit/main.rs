@@ -178,6 +178,9 @@ fn render(a: RenderArgs) -> Result<()> {
     if let Some(c) = &frame.auto {
         println!("auto chose {}: {}", c.chosen, c.explain);
     }
+    if let Some(how) = frame.emulated {
+        println!("emulated on this back end: {how} (time and storage are that mechanism's)");
+    }
     frame
         .save(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
@@ -218,7 +221,7 @@ fn stability(a: StabilityArgs) -> Result<()> {
         planned.len(),
         cases.len(),
         a.backends.len(),
-        stability::STRATEGIES.len(),
+        stability::strategies().len(),
         skipped.len(),
         if skipped.is_empty() { "" } else { ":" }
     ));
