@@ -24,6 +24,7 @@
 #![cfg(feature = "gpu")]
 
 mod common;
+use common::gpu::{diff, gpu};
 use common::lod_probe;
 
 use glam::{Vec2, Vec3, Vec4};
@@ -33,30 +34,6 @@ use oit::scene::{
     AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode, Texture, Wrap,
 };
 use oit::{Backend, Frame, OpacityModel, RenderOptions, Strategy};
-use std::sync::OnceLock;
-
-fn require_gpu() -> bool {
-    std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1")
-}
-
-/// The shared renderer, or `None` (with a printed reason) when there is no adapter.
-fn gpu() -> Option<&'static GpuRenderer> {
-    static R: OnceLock<Option<GpuRenderer>> = OnceLock::new();
-    let r = R.get_or_init(|| match GpuRenderer::new() {
-        Ok(r) => {
-            eprintln!("GPU adapter: {:?}", r.adapter());
-            Some(r)
-        }
-        Err(e) => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-    });
-    if r.is_none() && require_gpu() {
-        panic!("OIT_REQUIRE_GPU=1 but no GPU adapter is available");
-    }
-    r.as_ref()
-}
 
 /// The strategies that composite translucency (`zbuffer` refuses it,
 /// `auto` runs one of these).
@@ -89,44 +66,6 @@ fn render(scene: &Scene, o: &RenderOptions) -> Frame {
             .render(scene, o)
             .unwrap_or_else(|e| panic!("GPU {}: {e}", o.strategy)),
         _ => oit::render(scene, o).unwrap_or_else(|e| panic!("CPU {}: {e}", o.strategy)),
-    }
-}
-
-/// How two frames differ.
-#[derive(Debug)]
-struct Diff {
-    rmse: f64,
-    bad_pixels: usize,
-    max: f32,
-    /// The worst pixel: (x, y, CPU value, GPU value), printed by `Debug`.
-    #[allow(dead_code)]
-    worst: (u32, u32, [f32; 4], [f32; 4]),
-}
-
-fn diff(a: &Frame, b: &Frame) -> Diff {
-    assert_eq!((a.width, a.height), (b.width, b.height));
-    let (mut sq, mut bad, mut max) = (0f64, 0usize, 0f32);
-    let mut at = (0, 0, [0.0; 4], [0.0; 4]);
-    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
-        let mut worst = 0f32;
-        for c in 0..4 {
-            let d = (p[c] - q[c]).abs();
-            sq += (d as f64) * (d as f64);
-            worst = worst.max(if d.is_nan() { f32::INFINITY } else { d });
-        }
-        if worst > 1.0 / 255.0 {
-            bad += 1;
-        }
-        if worst > max {
-            max = worst;
-            at = (i as u32 % a.width, i as u32 / a.width, *p, *q);
-        }
-    }
-    Diff {
-        rmse: (sq / (a.pixels.len() * 4) as f64).sqrt(),
-        bad_pixels: bad,
-        max,
-        worst: at,
     }
 }
 

@@ -4,7 +4,7 @@
 //! the pipeline is built on each call.
 
 use super::layout::ConformanceCase;
-use super::pipelines::module_source;
+use super::pipelines::{module_source, DeviceShaders};
 use super::variants::ShaderFeatures;
 use super::GpuRenderer;
 use crate::error::{Error, Result};
@@ -42,7 +42,13 @@ pub fn run(r: &GpuRenderer, cases: &[ConformanceCase]) -> Result<Vec<([f32; 4], 
     }
     let d = &r.device;
     let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
-    let src = module_source(false, &ShaderFeatures::ALL).map_err(Error::Gpu)?
+    let src = module_source(
+        DeviceShaders {
+            dual_source: false,
+            exact_key: r.exact_key,
+        },
+        &ShaderFeatures::ALL,
+    ).map_err(Error::Gpu)?
         + include_str!("shaders/conformance.wgsl");
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("oit conformance"),

@@ -39,7 +39,7 @@ use crate::frame::{Frame, RenderStats, Timing};
 use crate::options::{RenderOptions, Strategy};
 use crate::scene::Scene;
 use layout::{counter, TileRect};
-use pipelines::Pipelines;
+use pipelines::{DeviceShaders, Pipelines};
 use setup::SceneData;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -62,6 +62,8 @@ pub struct GpuRenderer {
     pub(crate) device: wgpu::Device,
     pub(crate) queue: wgpu::Queue,
     dual_source: bool,
+    /// 64-bit shader arithmetic: sort keys are the CPU's, bit for bit.
+    exact_key: bool,
     /// Compiled shader variants, by the features they were built with.
     variants: Mutex<HashMap<ShaderFeatures, Arc<Pipelines>>>,
     /// Every compilation, in order (a variant compiles once per renderer).
@@ -101,7 +103,8 @@ impl GpuRenderer {
         let features = adapter.features();
         let wanted = wgpu::Features::TIMESTAMP_QUERY
             | wgpu::Features::DUAL_SOURCE_BLENDING
-            | wgpu::Features::FLOAT32_BLENDABLE;
+            | wgpu::Features::FLOAT32_BLENDABLE
+            | DeviceShaders::EXACT_KEY_FEATURES;
         let required_features = features & wanted;
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -125,6 +128,7 @@ impl GpuRenderer {
             device,
             queue,
             dual_source: dual,
+            exact_key: required_features.contains(DeviceShaders::EXACT_KEY_FEATURES),
             variants: Mutex::new(HashMap::new()),
             compiled: Mutex::new(Vec::new()),
             timestamps: required_features.contains(wgpu::Features::TIMESTAMP_QUERY),
@@ -144,6 +148,14 @@ impl GpuRenderer {
         }
     }
 
+    /// Whether the device orders fragments by the CPU's sort key bit for
+    /// bit (it has `SHADER_F64` and `SHADER_INT64`, see `shaders/key.wgsl`),
+    /// so that coincident faces composite in the CPU's order; otherwise the
+    /// key's depth is the hardware's.
+    pub fn exact_sort_key(&self) -> bool {
+        self.exact_key
+    }
+
     /// The pipelines of the shader variant with `features`, compiled on
     /// first use and cached.
     pub(crate) fn pipelines_for(&self, features: &ShaderFeatures) -> Result<Arc<Pipelines>> {
@@ -155,7 +167,11 @@ impl GpuRenderer {
             return Ok(p.clone());
         }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let built = Pipelines::new(&self.device, self.dual_source, features);
+        let shaders = DeviceShaders {
+            dual_source: self.dual_source,
+            exact_key: self.exact_key,
+        };
+        let built = Pipelines::new(&self.device, shaders, features);
         let err = pollster::block_on(scope.pop());
         let p = match (built, err) {
             (Ok(p), None) => Arc::new(p),

@@ -4,7 +4,9 @@
 //! The WGSL files under `shaders/` are concatenated into one module (WGSL
 //! allows declarations in any order); where the device has dual-source
 //! blending the module starts with `enable dual_source_blending;` and gains
-//! `painter_dual.wgsl`.
+//! `painter_dual.wgsl`. Where it has 64-bit shader arithmetic the module
+//! gains `key.wgsl` (the CPU's sort-key depth, bit for bit), otherwise
+//! `key_hardware.wgsl` (the hardware's depth).
 //!
 //! Bind groups: group 0 holds the scene, group 1 the compositing state
 //! (see `shaders/layout.wgsl`), group 2 the painters' targets for their
@@ -16,8 +18,9 @@ use super::variants::{preprocess, ShaderFeatures};
 use wgpu::*;
 
 /// The WGSL sources, in concatenation order.
-pub const SOURCES: [&str; 13] = [
+pub const SOURCES: [&str; 14] = [
     include_str!("shaders/layout.wgsl"),
+    include_str!("shaders/clip.wgsl"),
     include_str!("shaders/interpolate.wgsl"),
     include_str!("shaders/opacity.wgsl"),
     include_str!("shaders/illumination.wgsl"),
@@ -35,19 +38,51 @@ pub const SOURCES: [&str; 13] = [
 /// The dual-source painter entry point.
 pub const DUAL_SOURCE: &str = include_str!("shaders/painter_dual.wgsl");
 
+/// The sort-key depth with 64-bit shader arithmetic: the CPU's, bit for bit.
+pub const EXACT_KEY: &str = include_str!("shaders/key.wgsl");
+
+/// The sort-key depth without it: the hardware's.
+pub const HARDWARE_KEY: &str = include_str!("shaders/key_hardware.wgsl");
+
+/// What the device lets the module use, the same for every variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DeviceShaders {
+    /// `Features::DUAL_SOURCE_BLENDING`: the per-channel painter.
+    pub dual_source: bool,
+    /// `Features::SHADER_F64 | SHADER_INT64`: the CPU's sort key (`key.wgsl`).
+    pub exact_key: bool,
+}
+
+impl DeviceShaders {
+    /// Everything on: the module the validation tests and conformance kernel use.
+    pub const ALL: DeviceShaders = DeviceShaders {
+        dual_source: true,
+        exact_key: true,
+    };
+
+    /// The features a device needs for the exact sort key.
+    pub const EXACT_KEY_FEATURES: Features = Features::SHADER_F64.union(Features::SHADER_INT64);
+}
+
 /// The module's source for one variant: the parts concatenated, then the
 /// `//#if` blocks of features the variant lacks dropped. `Err` only for a
 /// malformed directive (a bug in the sources, which a test rules out).
-pub fn module_source(dual_source: bool, features: &ShaderFeatures) -> Result<String, String> {
+pub fn module_source(device: DeviceShaders, features: &ShaderFeatures) -> Result<String, String> {
     let mut s = String::new();
-    if dual_source {
+    if device.dual_source {
         s.push_str("enable dual_source_blending;\n");
     }
     for part in SOURCES {
         s.push_str(part);
         s.push('\n');
     }
-    if dual_source {
+    s.push_str(if device.exact_key {
+        EXACT_KEY
+    } else {
+        HARDWARE_KEY
+    });
+    s.push('\n');
+    if device.dual_source {
         s.push_str(DUAL_SOURCE);
     }
     preprocess(&s, features)
@@ -173,10 +208,11 @@ impl Pipelines {
     /// Compiles one variant of the module and builds every pipeline.
     pub fn new(
         device: &Device,
-        dual_source: bool,
+        shaders: DeviceShaders,
         features: &ShaderFeatures,
     ) -> Result<Pipelines, String> {
-        let source = module_source(dual_source, features)?;
+        let dual_source = shaders.dual_source;
+        let source = module_source(shaders, features)?;
         let all = ShaderStages::VERTEX | ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
         let fc = ShaderStages::FRAGMENT | ShaderStages::COMPUTE;
         let group0 = device.create_bind_group_layout(&BindGroupLayoutDescriptor {

@@ -247,7 +247,12 @@ mod tests {
 #[cfg(test)]
 mod module_tests {
     use super::*;
-    use crate::gpu::pipelines::module_source;
+    use crate::gpu::pipelines::{module_source, DeviceShaders};
+
+    const PLAIN: DeviceShaders = DeviceShaders {
+        dual_source: false,
+        exact_key: true,
+    };
 
     fn validate(src: &str) -> Result<(), String> {
         let module = naga::front::wgsl::parse_str(src).map_err(|e| e.emit_to_string(src))?;
@@ -263,10 +268,16 @@ mod module_tests {
     #[test]
     fn every_variant_is_valid_wgsl() {
         for f in ShaderFeatures::every() {
-            let src = module_source(false, &f).unwrap();
+            let src = module_source(PLAIN, &f).unwrap();
             validate(&src).unwrap_or_else(|e| panic!("variant {f}: {e}"));
         }
-        validate(&module_source(true, &ShaderFeatures::ALL).unwrap()).unwrap();
+        validate(&module_source(DeviceShaders::ALL, &ShaderFeatures::ALL).unwrap()).unwrap();
+        // A device without 64-bit shader arithmetic: the hardware's key.
+        let hw = DeviceShaders {
+            dual_source: false,
+            exact_key: false,
+        };
+        validate(&module_source(hw, &ShaderFeatures::ALL).unwrap()).unwrap();
     }
 
     #[test]
@@ -275,7 +286,7 @@ mod module_tests {
             phong: true,
             ..ShaderFeatures::NONE
         };
-        let src = module_source(false, &phong_only).unwrap();
+        let src = module_source(PLAIN, &phong_only).unwrap();
         for absent in [
             "fn beckmann",
             "fn geometric_attenuation",
@@ -289,7 +300,7 @@ mod module_tests {
             assert!(!src.contains(absent), "{absent} in the Phong-only variant");
         }
         assert!(src.contains("// Phong: ka, kd, ks, shininess."));
-        let full = module_source(false, &ShaderFeatures::ALL).unwrap();
+        let full = module_source(PLAIN, &ShaderFeatures::ALL).unwrap();
         for present in ["fn beckmann", "fn ashikhmin_exponent", "fn sample_bilinear"] {
             assert!(
                 full.contains(present),
@@ -297,7 +308,7 @@ mod module_tests {
             );
         }
         // Unlit and untextured: no light loop at all.
-        let none = module_source(false, &ShaderFeatures::NONE).unwrap();
+        let none = module_source(PLAIN, &ShaderFeatures::NONE).unwrap();
         assert!(!none.contains("globals.light_count"));
         assert!(full.contains("globals.light_count"));
     }

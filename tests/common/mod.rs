@@ -6,6 +6,9 @@ use oit::scene::{AlphaMode, Camera, Material, Mesh, Scene, ShadingMode};
 use oit::{Frame, RenderOptions, Strategy as Composite};
 use proptest::prelude::*;
 
+#[cfg(feature = "gpu")]
+pub mod gpu;
+
 /// A camera at the origin looking down -Z with a 90 degree field of view:
 /// a square at depth d of half-size d fills a square viewport exactly.
 pub fn camera() -> Camera {

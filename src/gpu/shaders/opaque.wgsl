@@ -1,12 +1,16 @@
 // opaque.wgsl: the opaque pass (src/cpu/opaque.rs), shared by every
 // strategy. Drawn in primitive order with a `Less` depth test, so the first
 // (lowest-id) primitive wins depth ties as on the CPU; masked materials are
-// alpha tested. It writes the shaded base colour and the winner's
-// (depth, primitive id) key, which later passes read to hide what is behind.
+// alpha tested. The depth tested is the key's (`frag_depth`, key.wgsl's,
+// the CPU's), not the hardware's, so that coincident opaque faces hide
+// each other as on the CPU. It writes the shaded base colour and the
+// winner's (depth, primitive id) key, which later passes read to hide
+// what is behind.
 
 struct OpaqueOut {
     @location(0) color: vec4<f32>,
     @location(1) key: vec2<u32>,
+    @builtin(frag_depth) depth: f32,
 }
 
 @fragment
@@ -19,7 +23,8 @@ fn fs_opaque(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
         discard;
     }
     let f = shade(raster_fragment(in));
-    return OpaqueOut(vec4<f32>(f.color, 1.0), fragment_key(in));
+    let key = fragment_key(in);
+    return OpaqueOut(vec4<f32>(f.color, 1.0), key, bitcast<f32>(key.x));
 }
 
 // Counts the opaque fragments that are depth tested (`RenderStats::opaque_fragments`).

@@ -68,8 +68,10 @@ fn fragment_depth(in: VsOut) -> f32 {
     return clamp(in.position.z, 0.0, 1.0);
 }
 
+// The (depth, primitive id) key every pass orders fragments by, its depth
+// the CPU's (key.wgsl).
 fn fragment_key(in: VsOut) -> vec2<u32> {
-    return sort_key(fragment_depth(in), in.prim);
+    return sort_key(key_depth(in), in.prim);
 }
 
 // Back faces of single-sided materials are culled (the CPU's setup drops them).

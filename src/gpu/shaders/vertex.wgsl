@@ -1,4 +1,5 @@
-// vertex.wgsl: the vertex stage, mirroring src/cpu/setup.rs. Vertex pulling:
+// vertex.wgsl: the vertex stage, mirroring src/cpu/setup.rs (its clip-space
+// geometry is clip.wgsl's). Vertex pulling:
 // the draw's vertex index names a slot of `draw_order` (three vertices per
 // slot), the slot names the primitive, and the shader reads all three of its
 // vertices from storage, so it knows the face normal and the facing (the
@@ -39,21 +40,6 @@ fn pick3_u32(k: u32, a: u32, b: u32, c: u32) -> u32 {
 
 fn unit3(k: u32) -> vec3<f32> {
     return vec3<f32>(select(0.0, 1.0, k == 0u), select(0.0, 1.0, k == 1u), select(0.0, 1.0, k == 2u));
-}
-
-// The clip-space positions of a triangle's vertices.
-struct ClipTri {
-    c0: vec4<f32>,
-    c1: vec4<f32>,
-    c2: vec4<f32>,
-}
-
-fn clip_tri(tri: GpuTriangle) -> ClipTri {
-    return ClipTri(
-        globals.view_proj * vec4<f32>(vertices[tri.v0].position.xyz, 1.0),
-        globals.view_proj * vec4<f32>(vertices[tri.v1].position.xyz, 1.0),
-        globals.view_proj * vec4<f32>(vertices[tri.v2].position.xyz, 1.0),
-    );
 }
 
 // Whether the back face is shown (the CPU's `!front`): det[x y w] < 0.

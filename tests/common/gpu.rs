@@ -1,0 +1,80 @@
+//! The GPU side of the shared test helpers: the one renderer a test binary
+//! uses (skipped with a printed reason when no adapter exists, a failure
+//! under `OIT_REQUIRE_GPU=1`), and how two frames differ.
+
+use oit::gpu::GpuRenderer;
+use oit::Frame;
+use std::sync::OnceLock;
+
+/// Whether a missing adapter fails the test (`OIT_REQUIRE_GPU=1`; CI sets it).
+pub fn require_gpu() -> bool {
+    std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1")
+}
+
+/// The shared renderer, or `None` (with a printed reason) when there is no adapter.
+pub fn gpu() -> Option<&'static GpuRenderer> {
+    static R: OnceLock<Option<GpuRenderer>> = OnceLock::new();
+    let r = R.get_or_init(|| match GpuRenderer::new() {
+        Ok(r) => {
+            eprintln!("GPU adapter: {:?}", r.adapter());
+            Some(r)
+        }
+        Err(e) => {
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    });
+    if r.is_none() && require_gpu() {
+        panic!("OIT_REQUIRE_GPU=1 but no GPU adapter is available");
+    }
+    r.as_ref()
+}
+
+/// How two frames differ.
+#[derive(Debug)]
+pub struct Diff {
+    /// RMSE over all channels.
+    pub rmse: f64,
+    /// Pixels differing by more than 1/255 in some channel.
+    pub bad_pixels: usize,
+    /// The largest channel difference.
+    pub max: f32,
+    /// The worst pixel: (x, y, first frame's value, second's), printed by `Debug`.
+    pub worst: (u32, u32, [f32; 4], [f32; 4]),
+    /// The first few pixels above 1/255 (x, y, largest channel difference).
+    pub first_bad: Vec<(u32, u32, f32)>,
+}
+
+/// How `b` differs from `a` (same size).
+pub fn diff(a: &Frame, b: &Frame) -> Diff {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let (mut sq, mut bad, mut max) = (0f64, 0usize, 0f32);
+    let mut at = (0, 0, [0.0; 4], [0.0; 4]);
+    let mut first_bad = Vec::new();
+    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        let mut worst = 0f32;
+        for c in 0..4 {
+            let d = (p[c] - q[c]).abs();
+            sq += (d as f64) * (d as f64);
+            worst = worst.max(if d.is_nan() { f32::INFINITY } else { d });
+        }
+        let (x, y) = (i as u32 % a.width, i as u32 / a.width);
+        if worst > 1.0 / 255.0 {
+            bad += 1;
+            if first_bad.len() < 12 {
+                first_bad.push((x, y, worst));
+            }
+        }
+        if worst > max {
+            max = worst;
+            at = (x, y, *p, *q);
+        }
+    }
+    Diff {
+        rmse: (sq / (a.pixels.len() * 4) as f64).sqrt(),
+        bad_pixels: bad,
+        max,
+        worst: at,
+        first_bad,
+    }
+}
