@@ -34,7 +34,7 @@ const RESOLVE_CHUNK: u32 = 256u;
 
 @fragment
 fn fs_abuffer_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if !culled(in, front) && in_front_of_opaque(in) {
+    if !culled(in, front) && in_front_of_opaque(in, fragment_key(in)) {
         atomicAdd(&counts[pixel_index(in)], 1u);
     }
     return vec4<f32>(0.0);
@@ -42,14 +42,18 @@ fn fs_abuffer_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(
 
 @fragment
 fn fs_abuffer_store(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if !culled(in, front) && in_front_of_opaque(in) {
+    if culled(in, front) {
+        return vec4<f32>(0.0);
+    }
+    let key = fragment_key(in);
+    if in_front_of_opaque(in, key) {
         let p = pixel_of(in);
         let li = (p.y - tile.y0) * tile.width + (p.x - tile.x0);
         let slot = offsets[li] + atomicAdd(&counts[li], 1u);
         // The count pass saw exactly these fragments; the guard only keeps a
         // broken driver from writing out of the slice.
         if slot < offsets[li + 1u] {
-            frag_keys[slot] = fragment_key(in);
+            frag_keys[slot] = key;
         }
     }
     return vec4<f32>(0.0);

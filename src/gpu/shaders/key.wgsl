@@ -107,12 +107,32 @@ fn piece_depth(a_in: KeyVert, b_in: KeyVert, c_in: KeyVert, cx: i64, cy: i64) ->
     return clamp(mul_rn(w0, a.z) + mul_rn(w1, b.z) + mul_rn(w2, c.z), 0.0, 1.0);
 }
 
-// The sort key's depth of fragment `in`: the CPU's `depth_at`.
+// The sort key's depth of fragment `in`: the CPU's `depth_at`. A triangle
+// inside every plane (nearly all) is its own one piece and needs no
+// polygon: the clipping path's arrays are slow on llvmpipe (they live in
+// memory, indexed per lane), and took the A-buffer on `spheres` at
+// 512x512 from 1.9 s to 20 s when every fragment went through them.
 fn key_depth(in: VsOut) -> f32 {
-    let poly = clip_triangle(clip_tri(triangles[in.prim]));
+    let c = clip_tri(triangles[in.prim]);
     let px = vec2<u32>(in.position.xy);
     let cx = i64(px.x) * 256li + 128li;
     let cy = i64(px.y) * 256li + 128li;
+    var d = -1.0;
+    if outside_mask(c) == 0u {
+        d = piece_depth(key_vert(c.c0, 1u), key_vert(c.c1, 1u), key_vert(c.c2, 1u), cx, cy);
+    } else {
+        d = clipped_depth(c, cx, cy);
+    }
+    if d >= 0.0 {
+        return d;
+    }
+    return clamp(in.position.z, 0.0, 1.0);
+}
+
+// `key_depth` of a triangle that clipping cuts: the fan piece covering
+// (cx, cy), negative when none does.
+fn clipped_depth(c: ClipTri, cx: i64, cy: i64) -> f32 {
+    let poly = clip_triangle(c);
     if poly.n >= 3u {
         let v0 = key_vert(poly.p[0], poly.original[0]);
         for (var k = 1u; k + 1u < poly.n; k++) {
@@ -122,5 +142,5 @@ fn key_depth(in: VsOut) -> f32 {
             }
         }
     }
-    return clamp(in.position.z, 0.0, 1.0);
+    return -1.0;
 }

@@ -42,7 +42,7 @@ fn fs_opaque_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(0
 // with any is refused rather than drawn without them.
 @fragment
 fn fs_zbuffer_count(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if !culled(in, front) && in_front_of_opaque(in) {
+    if !culled(in, front) && in_front_of_opaque(in, fragment_key(in)) {
         atomicAdd(&counters[COUNTER_FRAGMENTS], 1u);
     }
     return vec4<f32>(0.0);

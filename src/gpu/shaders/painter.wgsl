@@ -12,7 +12,7 @@
 // Scalar opacity only (every channel equal): blend One, OneMinusSrcAlpha.
 @fragment
 fn fs_painter_color(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if culled(in, front) || !in_front_of_opaque(in) {
+    if culled(in, front) || !in_front_of_opaque(in, fragment_key(in)) {
         discard;
     }
     let f = shade(raster_fragment(in));
@@ -22,7 +22,7 @@ fn fs_painter_color(in: VsOut, @builtin(front_facing) front: bool) -> @location(
 // Blend Zero, OneMinusSrc: T *= 1 - a per channel. Counts the fragments.
 @fragment
 fn fs_painter_transmittance(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if culled(in, front) || !in_front_of_opaque(in) {
+    if culled(in, front) || !in_front_of_opaque(in, fragment_key(in)) {
         discard;
     }
     atomicAdd(&counters[COUNTER_FRAGMENTS], 1u);

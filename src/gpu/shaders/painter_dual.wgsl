@@ -10,7 +10,7 @@ struct DualOut {
 
 @fragment
 fn fs_painter_dual(in: VsOut, @builtin(front_facing) front: bool) -> DualOut {
-    if culled(in, front) || !in_front_of_opaque(in) {
+    if culled(in, front) || !in_front_of_opaque(in, fragment_key(in)) {
         discard;
     }
     let f = shade(raster_fragment(in));

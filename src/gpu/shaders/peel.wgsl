@@ -40,8 +40,11 @@ fn peel_candidate(in: VsOut, key: vec2<u32>) -> bool {
 
 @fragment
 fn fs_peel_depth(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if culled(in, front) {
+        return vec4<f32>(0.0);
+    }
     let key = fragment_key(in);
-    if !culled(in, front) && peel_candidate(in, key) {
+    if peel_candidate(in, key) {
         atomicAdd(&counters[COUNTER_CANDIDATES], 1u);
         atomicMin(&peel_nearest[2u * pixel_index(in)], key.x);
     }
@@ -50,9 +53,12 @@ fn fs_peel_depth(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) 
 
 @fragment
 fn fs_peel_prim(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if culled(in, front) {
+        return vec4<f32>(0.0);
+    }
     let key = fragment_key(in);
     let p = pixel_index(in);
-    if !culled(in, front) && peel_candidate(in, key) && key.x == atomicLoad(&peel_nearest[2u * p]) {
+    if peel_candidate(in, key) && key.x == atomicLoad(&peel_nearest[2u * p]) {
         atomicMin(&peel_nearest[2u * p + 1u], key.y);
     }
     return vec4<f32>(0.0);
@@ -60,10 +66,13 @@ fn fs_peel_prim(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) v
 
 @fragment
 fn fs_peel_composite(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if culled(in, front) {
+        return vec4<f32>(0.0);
+    }
     let key = fragment_key(in);
     let p = pixel_index(in);
     let nearest = vec2<u32>(atomicLoad(&peel_nearest[2u * p]), atomicLoad(&peel_nearest[2u * p + 1u]));
-    if !culled(in, front) && all(key == nearest) {
+    if all(key == nearest) {
         atomicAdd(&counters[COUNTER_PEELED], 1u);
         peel_bound[p] = next_bound(key);
         var acc = Accum(accums[2u * p].xyz, accums[2u * p + 1u].xyz);

@@ -84,9 +84,10 @@ fn opaque_key_at(in: VsOut) -> vec2<u32> {
     return textureLoad(opaque_key, vec2<i32>(pixel_of(in)), 0).xy;
 }
 
-// Whether a fragment is in front of the opaque surface (key below its key).
-fn in_front_of_opaque(in: VsOut) -> bool {
-    return key_less(fragment_key(in), opaque_key_at(in));
+// Whether a fragment of key `key` is in front of the opaque surface (key
+// below its key).
+fn in_front_of_opaque(in: VsOut, key: vec2<u32>) -> bool {
+    return key_less(key, opaque_key_at(in));
 }
 
 struct Surface {
