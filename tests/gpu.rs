@@ -11,12 +11,16 @@
 //!   contraction) and the shader compiler (llvmpipe contracts freely);
 //! * `exp`, `log`, `pow`, `sqrt` on the GPU are within a few ULP, not
 //!   correctly rounded, and `pow` amplifies its log's error by the exponent;
-//! * the hardware interpolates depth and barycentrics from float vertex
-//!   positions, the CPU from snapped fixed-point ones in f64: attribute
-//!   values differ in the last bits, and where two surfaces cross, the
-//!   (depth, primitive id) order of a few pixels on the crossing line can
-//!   flip, which changes their colour by far more than 1/255 (hence a
-//!   count of pixels rather than a maximum);
+//! * the hardware interpolates barycentrics from float vertex positions,
+//!   the CPU from snapped fixed-point ones in f64: attribute values differ
+//!   in the last bits (the sort key's depth does not where the device has
+//!   64-bit shader arithmetic, `shaders/key.wgsl`; elsewhere it is the
+//!   hardware's, and where two surfaces cross the (depth, primitive id)
+//!   order of a few pixels on the crossing line can flip, which changes
+//!   their colour by far more than 1/255: hence a count of pixels rather
+//!   than a maximum);
+//! * a masked material's alpha test at its cutoff flips with those last
+//!   bits (`tests/gpu_sizes.rs`);
 //! * on another GPU than lavapipe, edge coverage can differ where a
 //!   vertex's float screen position rounds to a different 1/256 sub-pixel
 //!   step: the CPU rounds as lavapipe does (`coverage_matches`).

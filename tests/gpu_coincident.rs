@@ -81,7 +81,7 @@ fn on_circle(r: f32, y: f32, a: f32) -> Vec3 {
     Vec3::new(r * a.cos(), y, r * a.sin())
 }
 
-pub fn coincident_scene() -> Scene {
+fn coincident_scene() -> Scene {
     let mut s = Scene {
         name: "coincident".into(),
         camera: Some(Camera {

@@ -53,7 +53,9 @@ pub fn weights(sub: &SubTri, x: u32, y: u32) -> Weights {
 #[inline]
 pub fn depth_at(sub: &SubTri, e: [i64; 3]) -> f32 {
     // The same arithmetic as `weights` followed by the dot product, so that
-    // every strategy sees the same depth for a fragment.
+    // every strategy sees the same depth for a fragment. The GPU's
+    // `key_depth` (src/gpu/shaders/key.wgsl) repeats it operation for
+    // operation: change both or neither.
     let s = sub.tri.weights(e);
     (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0)
 }
