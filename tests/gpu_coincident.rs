@@ -97,8 +97,20 @@ fn coincident_scene() -> Scene {
     // Two boxes sharing the face x = 0, triangulated along other diagonals.
     let (a_lo, a_hi) = (Vec3::new(-1.0, -0.5, -0.5), Vec3::new(0.0, 0.5, 0.5));
     let (b_lo, b_hi) = (Vec3::new(0.0, -0.5, -0.5), Vec3::new(1.0, 0.5, 0.5));
-    push_mesh(&mut s, "box a", &box_faces(a_lo, a_hi, false), &[], Vec3::new(0.9, 0.2, 0.1));
-    push_mesh(&mut s, "box b", &box_faces(b_lo, b_hi, true), &[], Vec3::new(0.1, 0.3, 0.9));
+    push_mesh(
+        &mut s,
+        "box a",
+        &box_faces(a_lo, a_hi, false),
+        &[],
+        Vec3::new(0.9, 0.2, 0.1),
+    );
+    push_mesh(
+        &mut s,
+        "box b",
+        &box_faces(b_lo, b_hi, true),
+        &[],
+        Vec3::new(0.1, 0.3, 0.9),
+    );
     // A hemisphere on the top of box b, its cap a fan of 12 on the plane
     // y = 0.5, and a disc of 24 segments on the same plane.
     let (c, r, seg) = (Vec3::new(0.5, 0.5, 0.0), 0.45, 12u32);
@@ -120,7 +132,10 @@ fn coincident_scene() -> Scene {
     push_mesh(&mut s, "dome", &dome, &cap, Vec3::new(0.2, 0.8, 0.3));
     let disc: Vec<[Vec3; 3]> = (0..2 * seg)
         .map(|k| {
-            let (a0, a1) = (k as f32 * step / 2.0 + 0.1, (k + 1) as f32 * step / 2.0 + 0.1);
+            let (a0, a1) = (
+                k as f32 * step / 2.0 + 0.1,
+                (k + 1) as f32 * step / 2.0 + 0.1,
+            );
             [c, c + on_circle(r, 0.0, a0), c + on_circle(r, 0.0, a1)]
         })
         .collect();
@@ -134,7 +149,13 @@ fn coincident_scene() -> Scene {
         Vec3::new(-1.1, 0.8, 0.5),
     ];
     push_mesh(&mut s, "quad", &[q], &[], Vec3::new(0.8, 0.1, 0.8));
-    push_mesh(&mut s, "quad again", &[[q[1], q[2], q[3], q[0]]], &[], Vec3::new(0.1, 0.9, 0.9));
+    push_mesh(
+        &mut s,
+        "quad again",
+        &[[q[1], q[2], q[3], q[0]]],
+        &[],
+        Vec3::new(0.1, 0.9, 0.9),
+    );
     // A 5x5 grid on box a's front face z = 0.5.
     let grid: Vec<[Vec3; 4]> = (0..25)
         .map(|i| {

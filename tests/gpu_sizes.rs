@@ -147,7 +147,12 @@ fn alpha_blend_mode_test_agrees_at_every_size() {
     }
     for s in FILE_SIZES {
         let (cpu, g) = both(&scene, s, s);
-        assert_agrees(&format!("AlphaBlendModeTest.glb {s}x{s}"), &cpu, &g, &MASKED);
+        assert_agrees(
+            &format!("AlphaBlendModeTest.glb {s}x{s}"),
+            &cpu,
+            &g,
+            &MASKED,
+        );
         let (cpu, g) = both(&unmasked, s, s);
         assert_agrees(
             &format!("AlphaBlendModeTest.glb unmasked {s}x{s}"),
@@ -165,7 +170,11 @@ fn presets_agree_at_small_sizes() {
     }
     for name in oit::scene::presets::names() {
         // `deep`'s 4096 layers cost minutes on lavapipe; 48 show the same.
-        let spec = if name == "deep" { "deep:layers=48" } else { name };
+        let spec = if name == "deep" {
+            "deep:layers=48"
+        } else {
+            name
+        };
         let scene = oit::scene::presets::build(spec).unwrap();
         for (w, h) in [(48, 48), (97, 61), (160, 160)] {
             let (cpu, g) = both(&scene, w, h);

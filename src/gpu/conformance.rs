@@ -48,7 +48,8 @@ pub fn run(r: &GpuRenderer, cases: &[ConformanceCase]) -> Result<Vec<([f32; 4], 
             exact_key: r.exact_key,
         },
         &ShaderFeatures::ALL,
-    ).map_err(Error::Gpu)?
+    )
+    .map_err(Error::Gpu)?
         + include_str!("shaders/conformance.wgsl");
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("oit conformance"),
