@@ -28,7 +28,7 @@
 #![cfg(feature = "gpu")]
 
 mod common;
-use common::gpu::{diff, gpu};
+use common::gpu::{diff, gpu, presets};
 use common::lod_probe;
 
 use glam::{Vec2, Vec3, Vec4};
@@ -1118,17 +1118,7 @@ fn strategies_agree_on_every_preset() {
     if gpu().is_none() {
         return;
     }
-    for name in oit::scene::presets::names() {
-        // `deep` has 4096 full-screen layers: peeling it on lavapipe (and on
-        // the CPU) takes hours, so every strategy runs on 48 layers and the
-        // A-buffer alone on the full 4096 (`abuffer_on_deep_preset`).
-        let spec = if name == "deep" {
-            "deep:layers=48"
-        } else {
-            name
-        };
-        let scene =
-            oit::scene::presets::build(spec).unwrap_or_else(|e| panic!("preset {spec}: {e}"));
+    for (spec, scene) in presets() {
         case(
             &format!("preset {spec}"),
             &scene,

@@ -14,7 +14,7 @@
 #![cfg(feature = "gpu")]
 
 mod common;
-use common::gpu::{diff, gpu};
+use common::gpu::{diff, gpu, presets};
 
 use oit::scene::{AlphaMode, Scene};
 use oit::{Backend, Frame, RenderOptions, Strategy};
@@ -168,17 +168,10 @@ fn presets_agree_at_small_sizes() {
     if gpu().is_none() {
         return;
     }
-    for name in oit::scene::presets::names() {
-        // `deep`'s 4096 layers cost minutes on lavapipe; 48 show the same.
-        let spec = if name == "deep" {
-            "deep:layers=48"
-        } else {
-            name
-        };
-        let scene = oit::scene::presets::build(spec).unwrap();
+    for (spec, scene) in presets() {
         for (w, h) in [(48, 48), (97, 61), (160, 160)] {
             let (cpu, g) = both(&scene, w, h);
-            let tol = if name == "shading" { &LIT } else { &SAME };
+            let tol = if spec == "shading" { &LIT } else { &SAME };
             assert_agrees(&format!("preset {spec} {w}x{h}"), &cpu, &g, tol);
         }
     }

@@ -3,6 +3,7 @@
 //! under `OIT_REQUIRE_GPU=1`), and how two frames differ.
 
 use oit::gpu::GpuRenderer;
+use oit::scene::Scene;
 use oit::Frame;
 use std::sync::OnceLock;
 
@@ -77,4 +78,24 @@ pub fn diff(a: &Frame, b: &Frame) -> Diff {
         worst: at,
         first_bad,
     }
+}
+
+/// Every preset as the GPU tests render them, with the spec each was built
+/// from: `deep` at 48 layers, since its 4096 full-screen layers take
+/// minutes on lavapipe (and peeling them hours); the A-buffer alone runs
+/// the full 4096 (`tests/gpu.rs`'s `abuffer_on_deep_preset`).
+pub fn presets() -> Vec<(&'static str, Scene)> {
+    oit::scene::presets::names()
+        .into_iter()
+        .map(|name| {
+            let spec = if name == "deep" {
+                "deep:layers=48"
+            } else {
+                name
+            };
+            let scene =
+                oit::scene::presets::build(spec).unwrap_or_else(|e| panic!("preset {spec}: {e}"));
+            (spec, scene)
+        })
+        .collect()
 }
