@@ -11,7 +11,8 @@
 //    15,092 of 20,000 random points differed from the CPU's in some last
 //    bit, and such a bit moves a snapped vertex by 1/256 pixel now and
 //    then, which flipped pixel centres lying within that step of an edge
-//    (the 4 pixels of AlphaBlendModeTest at 256x256, 9 at 512x512).
+//    (AlphaBlendModeTest: (184, 162) at 256x256, and a row of pixels along
+//    one long edge near y = 321..325 at 512x512; with this order, none).
 //    Written out, 0 of 20,000 differed (llvmpipe does not contract a
 //    multiply and an add).
 // 2. Clipping as the CPU clips (Sutherland-Hodgman in homogeneous
