@@ -11,12 +11,16 @@
 //!   contraction) and the shader compiler (llvmpipe contracts freely);
 //! * `exp`, `log`, `pow`, `sqrt` on the GPU are within a few ULP, not
 //!   correctly rounded, and `pow` amplifies its log's error by the exponent;
-//! * the hardware interpolates depth and barycentrics from float vertex
-//!   positions, the CPU from snapped fixed-point ones in f64: attribute
-//!   values differ in the last bits, and where two surfaces cross, the
-//!   (depth, primitive id) order of a few pixels on the crossing line can
-//!   flip, which changes their colour by far more than 1/255 (hence a
-//!   count of pixels rather than a maximum);
+//! * the hardware interpolates barycentrics from float vertex positions,
+//!   the CPU from snapped fixed-point ones in f64: attribute values differ
+//!   in the last bits (the sort key's depth does not where the device has
+//!   64-bit shader arithmetic, `shaders/key.wgsl`; elsewhere it is the
+//!   hardware's, and where two surfaces cross the (depth, primitive id)
+//!   order of a few pixels on the crossing line can flip, which changes
+//!   their colour by far more than 1/255: hence a count of pixels rather
+//!   than a maximum);
+//! * a masked material's alpha test at its cutoff flips with those last
+//!   bits (`tests/gpu_sizes.rs`);
 //! * on another GPU than lavapipe, edge coverage can differ where a
 //!   vertex's float screen position rounds to a different 1/256 sub-pixel
 //!   step: the CPU rounds as lavapipe does (`coverage_matches`).
@@ -24,6 +28,7 @@
 #![cfg(feature = "gpu")]
 
 mod common;
+use common::gpu::{diff, gpu, presets};
 use common::lod_probe;
 
 use glam::{Vec2, Vec3, Vec4};
@@ -33,30 +38,6 @@ use oit::scene::{
     AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode, Texture, Wrap,
 };
 use oit::{Backend, Frame, OpacityModel, RenderOptions, Strategy};
-use std::sync::OnceLock;
-
-fn require_gpu() -> bool {
-    std::env::var("OIT_REQUIRE_GPU").is_ok_and(|v| v == "1")
-}
-
-/// The shared renderer, or `None` (with a printed reason) when there is no adapter.
-fn gpu() -> Option<&'static GpuRenderer> {
-    static R: OnceLock<Option<GpuRenderer>> = OnceLock::new();
-    let r = R.get_or_init(|| match GpuRenderer::new() {
-        Ok(r) => {
-            eprintln!("GPU adapter: {:?}", r.adapter());
-            Some(r)
-        }
-        Err(e) => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-    });
-    if r.is_none() && require_gpu() {
-        panic!("OIT_REQUIRE_GPU=1 but no GPU adapter is available");
-    }
-    r.as_ref()
-}
 
 /// The strategies that composite translucency (`zbuffer` refuses it,
 /// `auto` runs one of these).
@@ -89,44 +70,6 @@ fn render(scene: &Scene, o: &RenderOptions) -> Frame {
             .render(scene, o)
             .unwrap_or_else(|e| panic!("GPU {}: {e}", o.strategy)),
         _ => oit::render(scene, o).unwrap_or_else(|e| panic!("CPU {}: {e}", o.strategy)),
-    }
-}
-
-/// How two frames differ.
-#[derive(Debug)]
-struct Diff {
-    rmse: f64,
-    bad_pixels: usize,
-    max: f32,
-    /// The worst pixel: (x, y, CPU value, GPU value), printed by `Debug`.
-    #[allow(dead_code)]
-    worst: (u32, u32, [f32; 4], [f32; 4]),
-}
-
-fn diff(a: &Frame, b: &Frame) -> Diff {
-    assert_eq!((a.width, a.height), (b.width, b.height));
-    let (mut sq, mut bad, mut max) = (0f64, 0usize, 0f32);
-    let mut at = (0, 0, [0.0; 4], [0.0; 4]);
-    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
-        let mut worst = 0f32;
-        for c in 0..4 {
-            let d = (p[c] - q[c]).abs();
-            sq += (d as f64) * (d as f64);
-            worst = worst.max(if d.is_nan() { f32::INFINITY } else { d });
-        }
-        if worst > 1.0 / 255.0 {
-            bad += 1;
-        }
-        if worst > max {
-            max = worst;
-            at = (i as u32 % a.width, i as u32 / a.width, *p, *q);
-        }
-    }
-    Diff {
-        rmse: (sq / (a.pixels.len() * 4) as f64).sqrt(),
-        bad_pixels: bad,
-        max,
-        worst: at,
     }
 }
 
@@ -1202,17 +1145,7 @@ fn strategies_agree_on_every_preset() {
     if gpu().is_none() {
         return;
     }
-    for name in oit::scene::presets::names() {
-        // `deep` has 4096 full-screen layers: peeling it on lavapipe (and on
-        // the CPU) takes hours, so every strategy runs on 48 layers and the
-        // A-buffer alone on the full 4096 (`abuffer_on_deep_preset`).
-        let spec = if name == "deep" {
-            "deep:layers=48"
-        } else {
-            name
-        };
-        let scene =
-            oit::scene::presets::build(spec).unwrap_or_else(|e| panic!("preset {spec}: {e}"));
+    for (spec, scene) in presets() {
         case(
             &format!("preset {spec}"),
             &scene,
