@@ -1,8 +1,9 @@
 //! The GPU back end (wgpu; Vulkan, lavapipe where there is no hardware GPU).
 //!
 //! Mirrors the CPU back end stage by stage: [`setup`] flattens the scene
-//! (the host half of `cpu/setup.rs`), `shaders/vertex.wgsl` is the vertex
-//! stage, the hardware rasterizer replaces `cpu/raster.rs` (same 8
+//! (view, lights and tangents from `vertex/`), `shaders/vertex.wgsl` is the
+//! vertex stage (`shaders/clip.wgsl` its clipping, mirroring
+//! `vertex/clip.rs`), the hardware rasterizer replaces `cpu/raster.rs` (same 8
 //! sub-pixel bits and top-left rule on lavapipe; the A-buffer's resolve,
 //! which shades from stored keys, recomputes the CPU's clipping and
 //! weights in `shaders/refragment.wgsl`), `shaders/shade.wgsl` is

@@ -1,6 +1,5 @@
 // clip.wgsl: the vertex stage's geometry, mirroring src/vertex/clip.rs
-// (until that move lands: src/cpu/setup.rs, and `snap` in
-// src/cpu/raster.rs), so that the shaders can place a triangle on the
+// (and `snap` in src/cpu/raster.rs, the CPU's half), so that the shaders can place a triangle on the
 // screen exactly where the CPU does. Used by the vertex shader
 // (vertex.wgsl: the clip-space position), the A-buffer resolve
 // (refragment.wgsl: barycentrics) and the sort key (key.wgsl).

@@ -1,4 +1,4 @@
-// vertex.wgsl: the vertex stage, mirroring src/cpu/setup.rs (its clip-space
+// vertex.wgsl: the vertex stage, mirroring src/vertex/ (its clip-space
 // geometry is clip.wgsl's). Vertex pulling:
 // the draw's vertex index names a slot of `draw_order` (three vertices per
 // slot), the slot names the primitive, and the shader reads all three of its
