@@ -241,3 +241,17 @@ fn stability_says_its_skips_up_front_and_a_line_per_run_off_a_terminal() {
     assert_eq!(skipped, 2);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn strategies_lists_every_entry_of_the_table_with_its_support() {
+    let (ok, out) = oit(&["strategies"]);
+    assert!(ok, "{out}");
+    for e in &oit::strategy::TABLE {
+        let line = out
+            .lines()
+            .position(|l| l.starts_with(&format!("{} ", e.syntax)))
+            .unwrap_or_else(|| panic!("{} missing:\n{out}", e.syntax));
+        let next = out.lines().nth(line + 1).unwrap_or("");
+        assert!(next.contains("cpu ") && next.contains("gpu "), "{next}");
+    }
+}

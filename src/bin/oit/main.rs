@@ -28,6 +28,9 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes and their parameters.
     Scenes,
+    /// List the strategies (the strategy table): syntax, when each is
+    /// exact, and which back ends have it.
+    Strategies,
     /// Render a scene with several strategies and measure each against the
     /// CPU A-buffer: images, error maps, report.json and a table.
     Compare(compare::Args),
@@ -386,6 +389,31 @@ fn run(cli: Cli) -> Result<()> {
                 oit::compare::throughput::BYTES_MOVED_PER_FRAGMENT,
                 t.fraction_of_bound * 100.0
             );
+            Ok(())
+        }
+        Command::Strategies => {
+            use oit::strategy::{ExactWhen, Support, TABLE};
+            let support = |s: Support| match s {
+                Support::Native => "native".to_string(),
+                Support::Emulated { how } => format!("emulated ({how})"),
+                Support::Missing { why } => format!("missing ({why})"),
+            };
+            for e in &TABLE {
+                let exact = match e.exact {
+                    ExactWhen::Always => "exact",
+                    ExactWhen::WithinBudget(_) => "exact within its budget",
+                    ExactWhen::WhenOrdered => "exact when its order is the depth order",
+                    ExactWhen::NothingTranslucent => "only without translucency",
+                };
+                println!(
+                    "{:<18} {}\n{:<18} {exact}; cpu {}, gpu {}",
+                    e.syntax,
+                    e.summary,
+                    "",
+                    support(e.cpu),
+                    support(e.gpu)
+                );
+            }
             Ok(())
         }
         Command::Scenes => {
