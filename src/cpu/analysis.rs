@@ -1,4 +1,4 @@
-//! The view-dependent half of `scene::analysis`, on the CPU rasterizer: per
+//! The view-dependent half of `pipeline::analysis`, on the CPU rasterizer: per
 //! pixel, the translucent fragments in front of the opaque surface, their
 //! count (depth complexity), and whether each painter's draw order is the
 //! per-pixel depth order. Nothing is shaded.
