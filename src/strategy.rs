@@ -68,10 +68,20 @@ pub enum ExactWhen {
     /// When its layer budget (`None`: unlimited) covers the view's depth
     /// complexity (`peel:K`, K at least the deepest pixel's fragment count).
     WithinBudget(fn(&Strategy) -> Option<u32>),
-    /// When its order happens to be the per-pixel depth order (painters).
-    WhenOrdered,
+    /// When its draw order happens to be the per-pixel depth order at
+    /// every pixel (painters; `pipeline::analysis` checks each order).
+    WhenOrdered(DrawOrder),
     /// Only for views with nothing translucent (`zbuffer`).
     NothingTranslucent,
+}
+
+/// A painter's draw order, as the analysis checks it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DrawOrder {
+    /// Meshes back to front by their bounds' centre.
+    Object,
+    /// Triangles back to front by their centroid.
+    Triangle,
 }
 
 /// What a view asks of a strategy, for the storage formulas and cost models.
@@ -181,7 +191,7 @@ pub static TABLE: [Entry; 6] = [
         name: "painter-object",
         syntax: "painter-object",
         summary: "meshes sorted back to front by their bounds' centre, over-blended",
-        exact: ExactWhen::WhenOrdered,
+        exact: ExactWhen::WhenOrdered(DrawOrder::Object),
         cpu: Support::Native,
         gpu: Support::Native,
         parse: |p| bare(Strategy::PainterObject)(p),
@@ -199,7 +209,7 @@ pub static TABLE: [Entry; 6] = [
         name: "painter-triangle",
         syntax: "painter-triangle",
         summary: "every translucent triangle sorted back to front by its centroid, over-blended",
-        exact: ExactWhen::WhenOrdered,
+        exact: ExactWhen::WhenOrdered(DrawOrder::Triangle),
         cpu: Support::Native,
         gpu: Support::Native,
         parse: |p| bare(Strategy::PainterTriangle)(p),
@@ -441,10 +451,8 @@ impl Strategy {
         match self.entry().exact {
             ExactWhen::Always => true,
             ExactWhen::WithinBudget(budget) => budget(self).is_none_or(|k| k >= max_depth),
-            ExactWhen::WhenOrdered => match self {
-                Strategy::PainterObject => object_order_exact,
-                _ => triangle_order_exact,
-            },
+            ExactWhen::WhenOrdered(DrawOrder::Object) => object_order_exact,
+            ExactWhen::WhenOrdered(DrawOrder::Triangle) => triangle_order_exact,
             ExactWhen::NothingTranslucent => max_depth == 0,
         }
     }

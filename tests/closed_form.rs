@@ -20,7 +20,7 @@ fn all() -> Vec<Strategy> {
         .flat_map(|e| {
             let bare: Strategy = e.name.parse().unwrap();
             match e.exact {
-                ExactWhen::Always | ExactWhen::WhenOrdered => vec![bare],
+                ExactWhen::Always | ExactWhen::WhenOrdered(_) => vec![bare],
                 ExactWhen::WithinBudget(_) => {
                     vec![bare, e.knob.expect("a budgeted strategy has a knob")(1000)]
                 }

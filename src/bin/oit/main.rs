@@ -402,7 +402,7 @@ fn run(cli: Cli) -> Result<()> {
                 let exact = match e.exact {
                     ExactWhen::Always => "exact",
                     ExactWhen::WithinBudget(_) => "exact within its budget",
-                    ExactWhen::WhenOrdered => "exact when its order is the depth order",
+                    ExactWhen::WhenOrdered(_) => "exact when its order is the depth order",
                     ExactWhen::NothingTranslucent => "only without translucency",
                 };
                 println!(
