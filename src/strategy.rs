@@ -144,6 +144,23 @@ pub struct Entry {
     pub passes: fn(&Strategy, &Demand) -> u32,
 }
 
+impl Entry {
+    /// The strategy without parameters (`peel`, `abuffer`).
+    pub fn bare(&self) -> Strategy {
+        (self.parse)(None).expect("every entry parses its bare name (tested)")
+    }
+
+    /// The variant exact for a view whose deepest pixel has `max_depth`
+    /// fragments where a knob exists (`peel:K`, K = `max_depth`, at least
+    /// 1), else the bare strategy.
+    pub fn for_view(&self, max_depth: u32) -> Strategy {
+        match self.knob {
+            Some(knob) => knob(max_depth.max(1)),
+            None => self.bare(),
+        }
+    }
+}
+
 const NO_PARAMS: fn(&Strategy) -> Option<String> = |_| None;
 
 fn bare(s: Strategy) -> impl Fn(Option<&str>) -> Result<Strategy> {
@@ -429,16 +446,6 @@ impl Strategy {
         }
     }
 
-    /// Whether it is exact for every view (the A-buffer, `auto`, peeling
-    /// without a cap).
-    pub fn always_exact(&self) -> bool {
-        match self.entry().exact {
-            ExactWhen::Always => true,
-            ExactWhen::WithinBudget(budget) => budget(self).is_none(),
-            _ => false,
-        }
-    }
-
     /// Whether it is exact for a view whose deepest pixel has `max_depth`
     /// translucent fragments and whose painter's orders are exact as given
     /// (`pipeline::analysis` checks them per pixel).
@@ -601,6 +608,7 @@ mod tests {
             assert_eq!(TABLE.iter().filter(|o| o.name == e.name).count(), 1);
             assert!(e.syntax.starts_with(e.name));
             assert_eq!(e.name.parse::<Strategy>().unwrap().entry_index(), i);
+            assert_eq!(e.bare().entry_index(), i);
         }
     }
 
@@ -664,8 +672,7 @@ mod tests {
     #[test]
     fn exactness_follows_the_budget() {
         let peel = |k| Strategy::Peel { max_layers: k };
-        assert!(peel(None).always_exact() && Strategy::ABuffer.always_exact());
-        assert!(!peel(Some(4)).always_exact());
+        assert!(peel(None).exact_for(1000, false, false));
         assert!(peel(Some(4)).exact_for(4, false, false));
         assert!(!peel(Some(4)).exact_for(5, false, false));
         assert!(Strategy::PainterObject.exact_for(9, true, false));

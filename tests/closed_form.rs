@@ -18,7 +18,7 @@ fn all() -> Vec<Strategy> {
     oit::strategy::TABLE
         .iter()
         .flat_map(|e| {
-            let bare: Strategy = e.name.parse().unwrap();
+            let bare = e.bare();
             match e.exact {
                 ExactWhen::Always | ExactWhen::WhenOrdered(_) => vec![bare],
                 ExactWhen::WithinBudget(_) => {

@@ -207,10 +207,7 @@ fn analyze_here(scene: &Scene, opts: &RenderOptions) -> Result<Analysis> {
             // The variant exact for this view where a knob exists (`peel:K`
             // with K the depth complexity), else the bare strategy; `auto`
             // has no cost of its own.
-            let s = match e.knob {
-                Some(knob) => knob(max.max(1)),
-                None => e.name.parse().ok()?,
-            };
+            let s = e.for_view(max);
             (s != Strategy::Auto).then(|| Cost {
                 strategy: s.label(),
                 cpu_bytes: s.cpu_bytes(&demand),
@@ -287,10 +284,7 @@ pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
     let mut exact: Vec<(Strategy, f64)> = TABLE
         .iter()
         .filter_map(|e| {
-            let s = match e.knob {
-                Some(knob) => knob(k),
-                None => e.name.parse().ok()?,
-            };
+            let s = e.for_view(k);
             let ok = s != Strategy::Auto
                 && !matches!(
                     backend.support(&s),
