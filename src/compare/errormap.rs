@@ -139,11 +139,32 @@ pub fn error_map(test: &Frame, reference: &Frame, scale: Option<f32>) -> Result<
             finite.then(|| pixel_error(*t, *r))
         })
         .collect();
-    let max = scale
-        .map(f64::from)
-        .unwrap_or_else(|| errors.iter().flatten().copied().fold(0.0, f64::max));
+    heat_map(&errors, test.width, test.height, scale.map(f64::from))
+}
 
-    let (w, h) = (test.width, test.height);
+/// The error map of per-pixel errors (row-major, `width` x `height`;
+/// `None` for a non-finite pixel) with the top colour at `scale`, or at the
+/// largest error when `None`: [`error_map`] from errors already measured
+/// (an orbit's animation maps every frame at one scale). Errors when the
+/// count does not match the size.
+pub fn heat_map(
+    errors: &[Option<f64>],
+    width: u32,
+    height: u32,
+    scale: Option<f64>,
+) -> Result<RgbaImage> {
+    if errors.len() != width as usize * height as usize {
+        return Err(Error::option(
+            "error map",
+            format!(
+                "{} errors for a {width}x{height} frame ({} pixels)",
+                errors.len(),
+                width as usize * height as usize
+            ),
+        ));
+    }
+    let max = scale.unwrap_or_else(|| errors.iter().flatten().copied().fold(0.0, f64::max));
+    let (w, h) = (width, height);
     let (out_w, out_h) = error_map_size(w, h);
     let mut img = RgbaImage::from_pixel(out_w, out_h, LEGEND_BACKGROUND);
     for (i, e) in errors.iter().enumerate() {

@@ -25,7 +25,12 @@
 //!    (the frame as seen over black) encoded to sRGB. A non-finite test value
 //!    enters it as the complement of the reference value, so that it shows as
 //!    an error. The value reported is the mean of FLIP's error map, in
-//!    [0, 1], 0 for identical images, at `FLIP_PIXELS_PER_DEGREE`. FLIP is
+//!    [0, 1], 0 for identical images, at `FLIP_PIXELS_PER_DEGREE`, and
+//!    beside it the 99th percentile of the map (nearest rank over every
+//!    pixel's value, no histogram buckets: the value below which 99% of the
+//!    pixels' errors lie), which is what wgpu's image tests bound: a mean
+//!    hides a small region that is badly wrong, the 99th percentile does
+//!    not. FLIP is
 //!    the `flip` cargo feature (on by default): built without it,
 //!    [`ErrorStats::flip`] is `None` and the files leave it out, never a
 //!    made-up number.
@@ -63,6 +68,9 @@ pub struct ErrorStats {
     /// Mean FLIP error in [0, 1] (0: indistinguishable); `None` when the
     /// crate is built without the `flip` feature.
     pub flip: Option<f64>,
+    /// 99th percentile of the FLIP error map (nearest rank); `None` without
+    /// the `flip` feature.
+    pub flip_p99: Option<f64>,
     /// Mean absolute error over all channel values.
     pub mean_abs: f64,
     /// Channel values of the test frame that are NaN or infinite.
@@ -142,35 +150,102 @@ pub fn check_same_size(test: &Frame, reference: &Frame) -> Result<()> {
 /// assert_eq!(compare(&reference, &reference).unwrap().psnr_db, None);
 /// ```
 pub fn compare(test: &Frame, reference: &Frame) -> Result<ErrorStats> {
-    check_same_size(test, reference)?;
-    let mut sum_sq = 0.0f64;
-    let mut sum_abs = 0.0f64;
-    let mut max_abs = 0.0f64;
-    let mut bad_pixels = 0u64;
-    let mut non_finite = 0u64;
-    for (t, r) in test.pixels.iter().zip(&reference.pixels) {
-        let mut worst = 0.0f64;
-        for c in 0..4 {
-            let e = value_error(t[c], r[c]);
-            sum_sq += e * e;
-            sum_abs += e;
-            worst = worst.max(e);
-            non_finite += u64::from(!t[c].is_finite());
+    let mut acc = ErrorAccum::default();
+    acc.add(test, reference)?;
+    Ok(acc.finish())
+}
+
+/// The errors of several frame pairs pooled as if they were one image (an
+/// orbit's frames): RMSE and the mean absolute error over every channel
+/// value of every pair, the largest error of any, bad pixels and
+/// non-finite values summed, FLIP's mean and 99th percentile over every
+/// pixel of every pair's map. One pair gives exactly [`compare`].
+#[derive(Clone, Debug, Default)]
+pub struct ErrorAccum {
+    sum_sq: f64,
+    sum_abs: f64,
+    max_abs: f64,
+    bad_pixels: u64,
+    non_finite: u64,
+    values: u64,
+    flip_values: Vec<f32>,
+}
+
+impl ErrorAccum {
+    /// Adds the pair (`test`, `reference`) and returns the pair's own RMSE;
+    /// errors as [`compare`] does, and then adds nothing.
+    pub fn add(&mut self, test: &Frame, reference: &Frame) -> Result<f64> {
+        check_same_size(test, reference)?;
+        let before = self.sum_sq;
+        for (t, r) in test.pixels.iter().zip(&reference.pixels) {
+            let mut worst = 0.0f64;
+            for c in 0..4 {
+                let e = value_error(t[c], r[c]);
+                self.sum_sq += e * e;
+                self.sum_abs += e;
+                worst = worst.max(e);
+                self.non_finite += u64::from(!t[c].is_finite());
+            }
+            self.max_abs = self.max_abs.max(worst);
+            self.bad_pixels += u64::from(worst > BAD_PIXEL_THRESHOLD);
         }
-        max_abs = max_abs.max(worst);
-        bad_pixels += u64::from(worst > BAD_PIXEL_THRESHOLD);
+        let n = test.pixels.len() as u64 * 4;
+        self.values += n;
+        flip_map(test, reference, &mut self.flip_values);
+        Ok(((self.sum_sq - before) / n as f64).sqrt())
     }
-    let n = (test.pixels.len() * 4) as f64;
-    let mse = sum_sq / n;
-    Ok(ErrorStats {
-        rmse: mse.sqrt(),
-        max_abs,
-        psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
-        bad_pixels,
-        flip: flip_mean(test, reference),
-        mean_abs: sum_abs / n,
-        non_finite,
-    })
+
+    /// The pooled statistics (all zero, PSNR `None`, for no pair).
+    pub fn finish(mut self) -> ErrorStats {
+        let mse = if self.values == 0 {
+            0.0
+        } else {
+            self.sum_sq / self.values as f64
+        };
+        let (flip, flip_p99) = if MEASURES_FLIP {
+            (
+                Some(mean(&self.flip_values)),
+                Some(percentile(&mut self.flip_values, 0.99)),
+            )
+        } else {
+            (None, None)
+        };
+        ErrorStats {
+            rmse: mse.sqrt(),
+            max_abs: self.max_abs,
+            psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
+            bad_pixels: self.bad_pixels,
+            flip,
+            flip_p99,
+            mean_abs: if self.values == 0 {
+                0.0
+            } else {
+                self.sum_abs / self.values as f64
+            },
+            non_finite: self.non_finite,
+        }
+    }
+}
+
+/// Mean of `v` in f64 (0 for none).
+fn mean(v: &[f32]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64
+}
+
+/// The nearest-rank `q`-quantile of `v` (`q` in (0, 1]): the smallest
+/// value at or above which lies no more than `1 - q` of the values, i.e.
+/// the `ceil(q n)`-th smallest. 0 for no values. NaN sorts above every
+/// number (`total_cmp`), so it can only raise a percentile.
+pub fn percentile(v: &mut [f32], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    let (_, x, _) = v.select_nth_unstable_by(rank - 1, f32::total_cmp);
+    f64::from(*x)
 }
 
 /// Whether this build measures FLIP (the `flip` feature).
@@ -178,13 +253,12 @@ pub const MEASURES_FLIP: bool = cfg!(feature = "flip");
 
 /// Without the `flip` feature there is no FLIP to measure.
 #[cfg(not(feature = "flip"))]
-fn flip_mean(_test: &Frame, _reference: &Frame) -> Option<f64> {
-    None
-}
+fn flip_map(_test: &Frame, _reference: &Frame, _out: &mut Vec<f32>) {}
 
-/// Mean FLIP error of two frames already checked to have the same size.
+/// Appends FLIP's error map of two frames already checked to have the same
+/// size to `out`, one value per pixel (a non-finite value of the map as 1).
 #[cfg(feature = "flip")]
-fn flip_mean(test: &Frame, reference: &Frame) -> Option<f64> {
+fn flip_map(test: &Frame, reference: &Frame, out: &mut Vec<f32>) {
     let encode = |v: f32| (linear_to_srgb(v) * 255.0 + 0.5) as u8;
     let mut ref_rgb = Vec::with_capacity(reference.pixels.len() * 3);
     let mut test_rgb = Vec::with_capacity(test.pixels.len() * 3);
@@ -206,12 +280,11 @@ fn flip_mean(test: &Frame, reference: &Frame) -> Option<f64> {
         nv_flip::FlipImageRgb8::with_data(w, h, &test_rgb),
         FLIP_PIXELS_PER_DEGREE,
     );
-    let values = map.to_vec();
-    let sum: f64 = values
-        .iter()
-        .map(|&v| if v.is_finite() { f64::from(v) } else { 1.0 })
-        .sum();
-    Some(sum / values.len() as f64)
+    out.extend(
+        map.to_vec()
+            .into_iter()
+            .map(|v| if v.is_finite() { v } else { 1.0 }),
+    );
 }
 
 #[cfg(all(test, not(feature = "flip")))]
@@ -221,6 +294,33 @@ mod tests {
         let reference = crate::Frame::filled(2, 2, [0.5; 4]);
         let mut test = reference.clone();
         test.pixels[0] = [1.0, 0.0, 0.0, 1.0];
-        assert_eq!(super::compare(&test, &reference).unwrap().flip, None);
+        let s = super::compare(&test, &reference).unwrap();
+        assert_eq!((s.flip, s.flip_p99), (None, None));
+    }
+}
+
+#[cfg(test)]
+mod percentile_tests {
+    use super::percentile;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        // 1..=100: the 99th percentile is the 99th value, the median the 50th.
+        let mut v: Vec<f32> = (1..=100).map(|i| i as f32).collect();
+        v.reverse();
+        assert_eq!(percentile(&mut v, 0.99), 99.0);
+        assert_eq!(percentile(&mut v, 0.5), 50.0);
+        assert_eq!(percentile(&mut v, 1.0), 100.0);
+        // Fewer than 100 values: ceil(0.99 n) is n, the largest.
+        let mut w = vec![0.0, 0.0, 0.7];
+        assert_eq!(percentile(&mut w, 0.99), 0.7f32 as f64);
+        assert_eq!(percentile(&mut [], 0.99), 0.0);
+        // One bad pixel in 200 (0.5%) lies above the 99th percentile.
+        let mut x = vec![0.0f32; 200];
+        x[17] = 1.0;
+        assert_eq!(percentile(&mut x, 0.99), 0.0);
+        x[18] = 1.0;
+        x[19] = 1.0;
+        assert_eq!(percentile(&mut x, 0.99), 1.0);
     }
 }

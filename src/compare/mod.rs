@@ -34,7 +34,9 @@
 //! `study`, `series` -> nothing of the studies; `plot` -> `series`, `text`.
 
 pub mod errormap;
+pub mod html;
 pub mod metrics;
+pub mod orbit;
 #[cfg(feature = "plots")]
 pub mod plot;
 pub mod report;
@@ -56,6 +58,7 @@ use report::{ReferenceInfo, Report, RunReport};
 use std::path::Path;
 
 pub use errormap::error_map;
+use metrics::ErrorAccum;
 pub use metrics::{compare, ErrorStats};
 pub use report::format_table;
 
@@ -146,6 +149,61 @@ pub fn run_comparison(
     base: &RenderOptions,
     runs: &[RunSpec],
     out_dir: &Path,
+    progress: impl FnMut(&str),
+) -> Result<Report> {
+    comparison(scene, scene_name, base, runs, None, out_dir, progress)
+}
+
+/// [`run_comparison`] along a camera orbit ([`orbit`]): every run and the
+/// reference rendered at each of the orbit's views. The report's errors are
+/// pooled over the frames ([`metrics::ErrorAccum`]), `time_ms` is the mean
+/// over the frames, the other counters and the still images (render, error
+/// map, overflow map) are the first frame's; each run also gets `orbit`:
+/// its per-frame RMSE, temporal score and pop pixels, and the file names of
+/// its animations `<stem>.gif` and `<stem>-error.gif` (every frame's error
+/// map at one scale, the run's largest error over the orbit); the
+/// reference's animation is `reference.gif`.
+pub fn run_orbit_comparison(
+    scene: &Scene,
+    scene_name: &str,
+    base: &RenderOptions,
+    runs: &[RunSpec],
+    orbit: orbit::Orbit,
+    out_dir: &Path,
+    progress: impl FnMut(&str),
+) -> Result<Report> {
+    orbit.validate()?;
+    comparison(
+        scene,
+        scene_name,
+        base,
+        runs,
+        Some(orbit),
+        out_dir,
+        progress,
+    )
+}
+
+/// What a comparison keeps of a run between the frames of an orbit.
+struct RunState {
+    report: RunReport,
+    errors: ErrorAccum,
+    temporal: orbit::Temporal,
+    time_ms: f64,
+    frame_rmse: Vec<f64>,
+    animation: Option<orbit::GifWriter>,
+    /// Per frame, per pixel errors (NaN for a non-finite pixel), for the
+    /// error animation at one scale.
+    pixel_errors: Vec<Vec<f32>>,
+}
+
+fn comparison(
+    scene: &Scene,
+    scene_name: &str,
+    base: &RenderOptions,
+    runs: &[RunSpec],
+    orbit: Option<orbit::Orbit>,
+    out_dir: &Path,
     mut progress: impl FnMut(&str),
 ) -> Result<Report> {
     let mut stems = vec![REFERENCE_STEM.to_string()];
@@ -163,6 +221,10 @@ pub fn run_comparison(
         path: out_dir.to_owned(),
         source,
     })?;
+    let image_error = |path: &Path, e: image::ImageError| Error::Image {
+        path: path.to_owned(),
+        message: e.to_string(),
+    };
 
     let ref_opts = RenderOptions {
         backend: Backend::Cpu,
@@ -170,9 +232,138 @@ pub fn run_comparison(
         opacity: OpacityModel::Exact,
         ..base.clone()
     };
-    progress("rendering the reference (cpu, abuffer, exact)");
-    let reference = crate::render(scene, &ref_opts)?;
-    reference.save(&out_dir.join(format!("{REFERENCE_STEM}.png")))?;
+    let cameras = match orbit {
+        Some(o) => o.cameras(&scene.camera_or_framing()),
+        None => vec![scene.camera_or_framing()],
+    };
+    let mut view = scene.clone();
+    let mut states: Vec<Option<RunState>> = Vec::with_capacity(runs.len());
+    let mut reference_animation = match orbit {
+        Some(_) => Some(orbit::GifWriter::create(
+            &out_dir.join(format!("{REFERENCE_STEM}.gif")),
+        )?),
+        None => None,
+    };
+    for (f, cam) in cameras.iter().enumerate() {
+        // A scene without a camera is framed once, by the first view, so
+        // that the orbit turns about one target.
+        view.camera = Some(*cam);
+        let at = match orbit {
+            Some(o) => format!("frame {}/{}: ", f + 1, o.frames),
+            None => String::new(),
+        };
+        progress(&format!(
+            "{at}rendering the reference (cpu, abuffer, exact)"
+        ));
+        let reference = crate::render(&view, &ref_opts)?;
+        if f == 0 {
+            reference.save(&out_dir.join(format!("{REFERENCE_STEM}.png")))?;
+        }
+        if let Some(a) = &mut reference_animation {
+            a.add(orbit::over_black(&reference))?;
+        }
+        for (i, (spec, stem)) in runs.iter().zip(&stems[1..]).enumerate() {
+            if f > 0 && states[i].is_none() {
+                continue; // skipped at the first frame
+            }
+            let opts = RenderOptions {
+                backend: spec.backend,
+                strategy: spec.strategy,
+                opacity: spec.opacity,
+                ..base.clone()
+            };
+            let rendered;
+            let frame = if (opts.backend, opts.strategy, opts.opacity)
+                == (ref_opts.backend, ref_opts.strategy, ref_opts.opacity)
+            {
+                progress(&format!(
+                    "{at}[{}/{}] {}: the reference itself",
+                    i + 1,
+                    runs.len(),
+                    spec.label
+                ));
+                &reference
+            } else {
+                progress(&format!(
+                    "{at}[{}/{}] rendering {} on {}",
+                    i + 1,
+                    runs.len(),
+                    spec.label,
+                    spec.backend.name()
+                ));
+                match crate::render(&view, &opts) {
+                    Ok(fr) => rendered = fr,
+                    Err(e @ Error::Unsupported { .. }) if f == 0 => {
+                        progress(&format!("skipped {}: {e}", spec.label));
+                        states.push(None);
+                        continue;
+                    }
+                    Err(e) => return Err(e),
+                }
+                &rendered
+            };
+            if f == 0 {
+                let stats = compare(frame, &reference)?;
+                let image = format!("{stem}.png");
+                let error_image = format!("{stem}-error.png");
+                frame.save(&out_dir.join(&image))?;
+                let map_path = out_dir.join(&error_image);
+                error_map(frame, &reference, None)?
+                    .save(&map_path)
+                    .map_err(|e| image_error(&map_path, e))?;
+                let mut run = RunReport::new(spec, frame, &stats, image, error_image);
+                if let Some(counts) = &frame.overflow_map {
+                    let name = format!("{stem}-overflow.png");
+                    let path = out_dir.join(&name);
+                    errormap::overflow_map(counts, frame.width, frame.height)?
+                        .save(&path)
+                        .map_err(|e| image_error(&path, e))?;
+                    run.overflow_image = Some(name);
+                }
+                let animation = match orbit {
+                    Some(_) => Some(orbit::GifWriter::create(
+                        &out_dir.join(format!("{stem}.gif")),
+                    )?),
+                    None => None,
+                };
+                states.push(Some(RunState {
+                    report: run,
+                    errors: ErrorAccum::default(),
+                    temporal: orbit::Temporal::default(),
+                    time_ms: 0.0,
+                    frame_rmse: Vec::new(),
+                    animation,
+                    pixel_errors: Vec::new(),
+                }));
+            }
+            let Some(state) = states[i].as_mut() else {
+                continue;
+            };
+            if orbit.is_none() {
+                continue; // one frame: the report is complete
+            }
+            state.frame_rmse.push(state.errors.add(frame, &reference)?);
+            state.temporal.add(frame, &reference);
+            state.time_ms += frame.timing.wall_ms;
+            if let Some(a) = &mut state.animation {
+                a.add(orbit::over_black(frame))?;
+            }
+            state.pixel_errors.push(
+                frame
+                    .pixels
+                    .iter()
+                    .zip(&reference.pixels)
+                    .map(|(t, r)| {
+                        if t.iter().chain(r).all(|v| v.is_finite()) {
+                            metrics::pixel_error(*t, *r) as f32
+                        } else {
+                            f32::NAN
+                        }
+                    })
+                    .collect(),
+            );
+        }
+    }
 
     let mut report = Report {
         scene: scene_name.into(),
@@ -183,66 +374,45 @@ pub fn run_comparison(
             strategy: Strategy::ABuffer.label(),
             opacity: OpacityModel::Exact.name().into(),
         },
+        orbit,
         runs: Vec::with_capacity(runs.len()),
     };
-    for (i, (spec, stem)) in runs.iter().zip(&stems[1..]).enumerate() {
-        let opts = RenderOptions {
-            backend: spec.backend,
-            strategy: spec.strategy,
-            opacity: spec.opacity,
-            ..base.clone()
-        };
-        let rendered;
-        let frame = if (opts.backend, opts.strategy, opts.opacity)
-            == (ref_opts.backend, ref_opts.strategy, ref_opts.opacity)
-        {
-            progress(&format!(
-                "[{}/{}] {}: the reference itself",
-                i + 1,
-                runs.len(),
-                spec.label
-            ));
-            &reference
-        } else {
-            progress(&format!(
-                "[{}/{}] rendering {} on {}",
-                i + 1,
-                runs.len(),
-                spec.label,
-                spec.backend.name()
-            ));
-            match crate::render(scene, &opts) {
-                Ok(f) => rendered = f,
-                Err(e @ Error::Unsupported { .. }) => {
-                    progress(&format!("skipped {}: {e}", spec.label));
-                    continue;
-                }
-                Err(e) => return Err(e),
+    for (state, stem) in states.into_iter().zip(&stems[1..]) {
+        let Some(state) = state else { continue };
+        let mut run = state.report;
+        if let Some(o) = orbit {
+            progress(&format!("writing the animations of {}", run.measures.label));
+            run.measures.set_errors(&state.errors.finish());
+            run.measures.time_ms = state.time_ms / f64::from(o.frames);
+            let scale = state
+                .pixel_errors
+                .iter()
+                .flatten()
+                .filter(|e| e.is_finite())
+                .fold(0.0f32, |a, &e| a.max(e));
+            let error_animation = format!("{stem}-error.gif");
+            let mut gif = orbit::GifWriter::create(&out_dir.join(&error_animation))?;
+            for errors in &state.pixel_errors {
+                let errors: Vec<Option<f64>> = errors
+                    .iter()
+                    .map(|&e| e.is_finite().then_some(f64::from(e)))
+                    .collect();
+                gif.add(errormap::heat_map(
+                    &errors,
+                    base.width,
+                    base.height,
+                    Some(f64::from(scale)),
+                )?)?;
             }
-            &rendered
-        };
-        let stats = compare(frame, &reference)?;
-        let image = format!("{stem}.png");
-        let error_image = format!("{stem}-error.png");
-        frame.save(&out_dir.join(&image))?;
-        let map_path = out_dir.join(&error_image);
-        error_map(frame, &reference, None)?
-            .save(&map_path)
-            .map_err(|e| Error::Image {
-                path: map_path.clone(),
-                message: e.to_string(),
-            })?;
-        let mut run = RunReport::new(spec, frame, &stats, image, error_image);
-        if let Some(counts) = &frame.overflow_map {
-            let name = format!("{stem}-overflow.png");
-            let path = out_dir.join(&name);
-            errormap::overflow_map(counts, frame.width, frame.height)?
-                .save(&path)
-                .map_err(|e| Error::Image {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
-            run.overflow_image = Some(name);
+            let (pop_pixels, pop_pixels_max) = state.temporal.pops();
+            run.orbit = Some(orbit::OrbitMeasures {
+                frame_rmse: state.frame_rmse,
+                temporal: state.temporal.score(),
+                pop_pixels,
+                pop_pixels_max,
+                animation: format!("{stem}.gif"),
+                error_animation,
+            });
         }
         report.runs.push(run);
     }

@@ -32,6 +32,7 @@
 //! | key | type | meaning |
 //! |---|---|---|
 //! | `flip` | float, absent without the `flip` feature | mean FLIP error in [0, 1] (see [`metrics`](super::metrics)) |
+//! | `flip_p99` | float, absent without the `flip` feature | 99th percentile of the FLIP error map |
 //! | `mean_abs` | float | mean absolute channel error |
 //! | `non_finite` | integer | NaN or infinite channel values in the render (each counted as error 1) |
 //! | `peak_bytes` | integer | peak bytes of per-frame compositing storage |
@@ -50,6 +51,12 @@
 //! | `underflow_pixels` | integer | pixels whose accumulated weight rounded to zero (`wboit:fp16`'s underflow) |
 //! | `guarded_pixels` | integer | pixels where a reconstruction took its guarded branch (`mboit`'s singular moment systems) |
 //! | `overflow_image` | string, only for strategies with bounded layers | file name of its overflow map (per pixel: fragments merged, tailed or dropped) |
+//! | `orbit` | object, only along an orbit | `frame_rmse` (array, per frame), `temporal` (the temporal score), `pop_pixels`, `pop_pixels_max`, `animation` and `error_animation` (GIF file names): see [`orbit`](super::orbit) |
+//!
+//! Along an orbit (`oit compare --orbit DEGREES --frames N`) the report also
+//! has `orbit` (`degrees`, `frames`) beside `reference`, and each run's
+//! error measures (`rmse` to `non_finite`) are pooled over every frame,
+//! `time_ms` is the mean per frame, and the rest is the first frame's.
 
 use super::metrics::ErrorStats;
 use crate::frame::{Frame, RenderStats};
@@ -93,6 +100,9 @@ pub struct Report {
     pub height: u32,
     /// How the reference was rendered.
     pub reference: ReferenceInfo,
+    /// The camera orbit, for a comparison along one (`--orbit`).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub orbit: Option<super::orbit::Orbit>,
     /// The compared renders, in order.
     pub runs: Vec<RunReport>,
 }
@@ -109,8 +119,9 @@ pub struct ReferenceInfo {
 }
 
 /// What `report.json` and `sweep.json` both record of a run: what ran, how
-/// long it took and how wrong it was (the first seventeen keys of a run in
-/// the module docs' tables). Flattened into [`RunReport`] and
+/// long it took and how wrong it was (every key of a run in the module
+/// docs' tables but the file names, `chosen`, `explain` and `emulated`).
+/// Flattened into [`RunReport`] and
 /// [`SweepRun`](super::sweep::SweepRun), so the two files name and mean
 /// these alike.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -138,6 +149,9 @@ pub struct RunMeasures {
     /// See [`ErrorStats::flip`]: absent from the JSON when not measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flip: Option<f64>,
+    /// See [`ErrorStats::flip_p99`]: absent from the JSON when not measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flip_p99: Option<f64>,
     /// See [`ErrorStats::mean_abs`].
     pub mean_abs: f64,
     /// See [`ErrorStats::non_finite`].
@@ -197,6 +211,7 @@ impl RunMeasures {
             bad_pixels: errors.bad_pixels,
             fragments: stats.fragments,
             flip: errors.flip,
+            flip_p99: errors.flip_p99,
             mean_abs: errors.mean_abs,
             non_finite: errors.non_finite,
             peak_bytes: stats.peak_bytes,
@@ -210,6 +225,20 @@ impl RunMeasures {
             underflow_pixels: stats.underflow_pixels,
             guarded_pixels: stats.guarded_pixels,
         }
+    }
+}
+
+impl RunMeasures {
+    /// Replaces the error measures with `errors` (an orbit's pooled ones).
+    pub fn set_errors(&mut self, errors: &ErrorStats) {
+        self.rmse = errors.rmse;
+        self.max_abs = errors.max_abs;
+        self.psnr_db = errors.psnr_db;
+        self.bad_pixels = errors.bad_pixels;
+        self.flip = errors.flip;
+        self.flip_p99 = errors.flip_p99;
+        self.mean_abs = errors.mean_abs;
+        self.non_finite = errors.non_finite;
     }
 }
 
@@ -237,6 +266,10 @@ pub struct RunReport {
     /// File name of the overflow map, for strategies with bounded layers.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub overflow_image: Option<String>,
+    /// Along an orbit: the per-frame errors, temporal score, pop pixels
+    /// and animations.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub orbit: Option<super::orbit::OrbitMeasures>,
 }
 
 impl RunReport {
@@ -267,6 +300,7 @@ impl RunReport {
             explain: frame.auto.as_ref().map(|c| c.explain.clone()),
             emulated: frame.emulated.map(str::to_string),
             overflow_image: None,
+            orbit: None,
         }
     }
 }
@@ -299,11 +333,13 @@ pub fn notes(m: &RunMeasures) -> String {
 
 /// The runs as an aligned text table, one header row, a rule, and one row
 /// per run: label, time ms, rmse, max abs, psnr dB (`inf` when identical),
-/// bad px, fragments, flip (`-` when not measured), bytes of compositing
-/// storage, and notes (what it left out, overflowed or flagged, [`notes`]).
+/// bad px, fragments, flip and its 99th percentile (`-` when not
+/// measured), bytes of compositing
+/// storage, along an orbit the temporal score and pop pixels, and notes
+/// (what it left out, overflowed or flagged, [`notes`]).
 /// Every line has the same width.
 pub fn format_table(report: &Report) -> String {
-    const HEADER: [&str; 10] = [
+    const HEADER: [&str; 11] = [
         "label",
         "time ms",
         "rmse",
@@ -312,10 +348,11 @@ pub fn format_table(report: &Report) -> String {
         "bad px",
         "fragments",
         "flip",
+        "flip p99",
         "bytes",
         "notes",
     ];
-    let rows: Vec<[String; 10]> = report
+    let rows: Vec<[String; 11]> = report
         .runs
         .iter()
         .map(|r| {
@@ -337,13 +374,30 @@ pub fn format_table(report: &Report) -> String {
                 r.measures
                     .flip
                     .map_or_else(|| "-".into(), |f| format!("{f:.4}")),
+                r.measures
+                    .flip_p99
+                    .map_or_else(|| "-".into(), |f| format!("{f:.4}")),
                 r.measures.peak_bytes.to_string(),
                 notes(&r.measures),
             ]
         })
         .collect();
-    let rows: Vec<Vec<String>> = rows.into_iter().map(Vec::from).collect();
-    aligned(&HEADER, &rows)
+    let mut rows: Vec<Vec<String>> = rows.into_iter().map(Vec::from).collect();
+    if report.orbit.is_none() {
+        return aligned(&HEADER, &rows);
+    }
+    // Along an orbit: the temporal score and the pop pixels, before the notes.
+    let mut header = HEADER.to_vec();
+    header.insert(HEADER.len() - 1, "temporal");
+    header.insert(HEADER.len(), "pop px");
+    for (row, r) in rows.iter_mut().zip(&report.runs) {
+        let (t, p) = r.orbit.as_ref().map_or(("-".into(), "-".into()), |o| {
+            (format!("{:.3e}", o.temporal), o.pop_pixels.to_string())
+        });
+        row.insert(HEADER.len() - 1, t);
+        row.insert(HEADER.len(), p);
+    }
+    aligned(&header, &rows)
 }
 
 /// An aligned text table: the header row, a rule, and the rows; the first

@@ -228,7 +228,7 @@ pub fn run_sweep(
 }
 
 /// The columns of `sweep.csv`, in order.
-pub const CSV_COLUMNS: [&str; 27] = [
+pub const CSV_COLUMNS: [&str; 28] = [
     "label",
     "backend",
     "strategy",
@@ -242,6 +242,7 @@ pub const CSV_COLUMNS: [&str; 27] = [
     "psnr_db",
     "bad_pixels",
     "flip",
+    "flip_p99",
     "mean_abs",
     "non_finite",
     "fragments",
@@ -293,6 +294,7 @@ impl Sweep {
                     opt(r.measures.psnr_db),
                     r.measures.bad_pixels.to_string(),
                     opt(r.measures.flip),
+                    opt(r.measures.flip_p99),
                     r.measures.mean_abs.to_string(),
                     r.measures.non_finite.to_string(),
                     r.measures.fragments.to_string(),

@@ -7,6 +7,7 @@
 //! panic or a NaN in a frame.
 
 pub mod extreme;
+pub mod field;
 pub mod gltf;
 mod illumination;
 pub mod mipmap;

@@ -3,6 +3,7 @@
 //! studies: `spheres:count=512,segments=12`, `stack:layers=64,alpha=0.3`.
 
 use super::extreme;
+use super::field;
 use super::{
     vertex_normals, AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, ShadingMode,
 };
@@ -68,6 +69,31 @@ pub const PRESETS: &[Preset] = &[
         description: "a sphere per shading mode (rows) and illumination model (columns), opaque left, translucent right",
         params: &[("segments", 20.0)],
     },
+    Preset {
+        name: "hair",
+        description: "thin translucent strands (ribbons about 1.5 px wide at 512x512) over an opaque head: depth complexity in the hundreds",
+        params: &[("strands", 8000.0), ("segments", 10.0), ("width", 0.012), ("alpha", 0.3)],
+    },
+    Preset {
+        name: "smoke",
+        description: "camera-facing particle quads with a soft radial alpha texture, mixed sizes, dense at the plume's base",
+        params: &[("particles", 600.0), ("alpha", 0.35)],
+    },
+    Preset {
+        name: "foliage",
+        description: "alpha-masked (MASK) and translucent (BLEND) textured leaves on opaque branches (blend = share of BLEND leaves)",
+        params: &[("leaves", 400.0), ("branches", 6.0), ("blend", 0.5)],
+    },
+    Preset {
+        name: "shells",
+        description: "nested and intersecting translucent spheres (a sphere in a sphere in a sphere, two crossing): no object order is right",
+        params: &[("segments", 32.0), ("alpha", 0.35)],
+    },
+    Preset {
+        name: "order",
+        description: "an opaque symbol behind, crossing and in front of a translucent slab, side by side",
+        params: &[("alpha", 0.5)],
+    },
 ];
 
 /// Names of every preset.
@@ -130,6 +156,17 @@ fn count(p: &BTreeMap<&str, f32>, k: &str, lo: u32, hi: u32) -> Result<u32> {
     Ok(v as u32)
 }
 
+fn positive(p: &BTreeMap<&str, f32>, k: &str) -> Result<f32> {
+    let v = p[k];
+    if !(v > 0.0 && v <= 1e3) {
+        return Err(Error::option(
+            "scene",
+            format!("{k}={v} must be in (0, 1000]"),
+        ));
+    }
+    Ok(v)
+}
+
 fn unit(p: &BTreeMap<&str, f32>, k: &str) -> Result<f32> {
     let v = p[k];
     if v > 1.0 {
@@ -151,6 +188,20 @@ pub fn build(spec: &str) -> Result<Scene> {
         ),
         "slabs" => slabs(count(&p, "steps", 1, 64)?),
         "shading" => shading(count(&p, "segments", 3, 512)?),
+        "hair" => field::hair(
+            count(&p, "strands", 1, 1_000_000)?,
+            count(&p, "segments", 1, 256)?,
+            positive(&p, "width")?,
+            unit(&p, "alpha")?,
+        ),
+        "smoke" => field::smoke(count(&p, "particles", 1, 1_000_000)?, unit(&p, "alpha")?),
+        "foliage" => field::foliage(
+            count(&p, "leaves", 0, 1_000_000)?,
+            count(&p, "branches", 1, 1000)?,
+            unit(&p, "blend")?,
+        ),
+        "shells" => field::shells(count(&p, "segments", 3, 512)?, unit(&p, "alpha")?),
+        "order" => field::order(unit(&p, "alpha")?),
         "stiff" | "deep" | "coplanar" | "far" => {
             let mut s = extreme::stack_scene(&extreme_stack(preset.name, &p)?);
             if preset.name == "far" && count(&p, "crossing", 0, 1)? == 1 {
@@ -202,7 +253,7 @@ fn extreme_stack(name: &str, p: &BTreeMap<&str, f32>) -> Result<extreme::LayerSt
     })
 }
 
-fn translucent(name: &str, color: Vec3, alpha: f32) -> Material {
+pub(super) fn translucent(name: &str, color: Vec3, alpha: f32) -> Material {
     Material {
         name: name.into(),
         base_color: color.extend(alpha),
@@ -213,7 +264,7 @@ fn translucent(name: &str, color: Vec3, alpha: f32) -> Material {
 }
 
 /// A quad centred at `c` spanned by half-axes `u` and `v` (counter-clockwise seen from `u x v`).
-fn quad(name: String, c: Vec3, u: Vec3, v: Vec3, material: usize) -> Mesh {
+pub(super) fn quad(name: String, c: Vec3, u: Vec3, v: Vec3, material: usize) -> Mesh {
     let positions = vec![c - u - v, c + u - v, c + u + v, c - u + v];
     let indices = vec![[0, 1, 2], [0, 2, 3]];
     let n = u.cross(v).normalize();
@@ -282,7 +333,7 @@ pub fn sphere(name: String, c: Vec3, r: f32, segments: u32, material: usize) -> 
     m
 }
 
-fn hue(i: u32, n: u32) -> Vec3 {
+pub(super) fn hue(i: u32, n: u32) -> Vec3 {
     let h = i as f32 / n.max(1) as f32 * 6.0;
     let f = |k: f32| {
         let x = (h + k).rem_euclid(6.0);
@@ -291,7 +342,7 @@ fn hue(i: u32, n: u32) -> Vec3 {
     Vec3::new(f(0.0), f(4.0), f(2.0)) * 0.85 + Vec3::splat(0.1)
 }
 
-fn camera(eye: Vec3, target: Vec3, znear: f32, zfar: f32) -> Option<Camera> {
+pub(super) fn camera(eye: Vec3, target: Vec3, znear: f32, zfar: f32) -> Option<Camera> {
     Some(Camera {
         eye,
         target,
@@ -364,7 +415,7 @@ fn cyclic(alpha: f32) -> Scene {
     s
 }
 
-fn models() -> [Illumination; 4] {
+pub(super) fn models() -> [Illumination; 4] {
     [
         Illumination::Phong {
             ka: 0.15,
@@ -428,7 +479,7 @@ fn spheres(count: u32, segments: u32, alpha: f32) -> Scene {
     s
 }
 
-fn checkerboard(s: &mut Scene, c: Vec3, size: f32, cells: u32) {
+pub(super) fn checkerboard(s: &mut Scene, c: Vec3, size: f32, cells: u32) {
     s.materials.push(Material {
         name: "checkerboard".into(),
         unlit: true,

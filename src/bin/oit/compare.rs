@@ -34,6 +34,18 @@ pub struct Args {
     /// Folder for the images and report.json (created if missing).
     #[arg(long)]
     pub out_dir: PathBuf,
+    /// Render along a camera orbit turning this many degrees about the
+    /// camera's up axis (first frame: the scene's own view); each run gets a
+    /// temporal score, pop pixels and animations (GIF).
+    #[arg(long, requires = "frames")]
+    pub orbit: Option<f32>,
+    /// Frames of the orbit (at least 2).
+    #[arg(long, requires = "orbit")]
+    pub frames: Option<u32>,
+    /// Also write report.html: every run beside the reference with its error
+    /// map, a sortable table, readable offline.
+    #[arg(long)]
+    pub html: bool,
 }
 
 /// Runs `oit compare`.
@@ -49,11 +61,25 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("{}", super::NO_FLIP_NOTE);
     }
     let runs = compare::run_set(args.backend, args.strategies.as_deref(), args.opacity);
-    let report =
-        compare::run_comparison(&scene, &args.scene, &base, &runs, &args.out_dir, |line| {
-            eprintln!("{line}")
-        })
-        .with_context(|| format!("comparing strategies on '{}'", args.scene))?;
+    let progress = |line: &str| eprintln!("{line}");
+    let report = match (args.orbit, args.frames) {
+        (Some(degrees), Some(frames)) => compare::run_orbit_comparison(
+            &scene,
+            &args.scene,
+            &base,
+            &runs,
+            compare::orbit::Orbit { degrees, frames },
+            &args.out_dir,
+            progress,
+        ),
+        _ => compare::run_comparison(&scene, &args.scene, &base, &runs, &args.out_dir, progress),
+    }
+    .with_context(|| format!("comparing strategies on '{}'", args.scene))?;
+    if args.html {
+        let page =
+            compare::html::write_compare(&report, &args.out_dir).context("writing report.html")?;
+        eprintln!("wrote {}", page.display());
+    }
     println!(
         "scene {} at {width}x{height}, reference: cpu abuffer exact",
         args.scene

@@ -37,6 +37,10 @@ pub struct Args {
     /// Folder for the files (created if missing).
     #[arg(long)]
     pub out_dir: PathBuf,
+    /// Also write report.html (a sweep only, not with --scale): the plot
+    /// and a sortable table of every run, readable offline.
+    #[arg(long, conflicts_with = "scale")]
+    pub html: bool,
 }
 
 /// Feeds library progress to the bar or the lines.
@@ -118,7 +122,13 @@ pub fn run(args: Args) -> Result<()> {
     .with_context(|| format!("sweeping strategies on '{}'", args.scene));
     pb.finish();
     let result = result?;
-    let files = result.write(&args.out_dir)?;
+    let mut files = result.write(&args.out_dir)?;
+    if args.html {
+        files.push(
+            oit::compare::html::write_sweep(&result, &args.out_dir)
+                .context("writing report.html")?,
+        );
+    }
     println!(
         "scene {} at {width}x{height}, depth complexity {}, median of {} renders; reference: cpu abuffer exact; * = Pareto front",
         args.scene, result.depth_complexity, args.repeat
