@@ -539,3 +539,105 @@ fn overflow_map_colours_counts_and_rejects_a_wrong_size() {
     let one = overflow_map(&[0, 3], 2, 1).unwrap();
     assert_eq!(*one.get_pixel(1, 0), rgb(1.0));
 }
+
+/// The browser, for the HTML report's test: `OIT_CHROMIUM`, or `chromium`
+/// (Debian's package, which `.ci/run` installs) on the PATH.
+fn chromium() -> Option<std::path::PathBuf> {
+    if let Some(p) = std::env::var_os("OIT_CHROMIUM") {
+        return Some(p.into());
+    }
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .flat_map(|d| ["chromium", "chromium-browser"].map(|n| d.join(n)))
+        .find(|p| p.is_file())
+}
+
+/// `report.html` in a real browser: headless Chromium loads the page from
+/// its folder, runs its script, and the DOM it dumps holds the page's
+/// self-check: every image decoded and one table row per run. Skipped,
+/// saying so, where no browser is installed, except in CI (`CI` set),
+/// where that is a failure.
+#[test]
+fn html_report_loads_every_image_in_a_headless_browser() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI: no chromium for the HTML report test (.ci/run installs Debian's chromium)"
+        );
+        eprintln!(
+            "skipped: no chromium on the PATH (apt-get install chromium, or set OIT_CHROMIUM)"
+        );
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("oit-html-{}", std::process::id()));
+    let runs: Vec<RunSpec> = ["abuffer", "painter-object", "fixed:1", "wboit"]
+        .into_iter()
+        .map(|s| RunSpec::new(Backend::Cpu, s.parse().unwrap(), OpacityModel::Exact))
+        .collect();
+    let scene = oit::scene::presets::build("cyclic").unwrap();
+    let opts = RenderOptions {
+        width: 40,
+        height: 32,
+        ..RenderOptions::default()
+    };
+    let report = oit::compare::run_orbit_comparison(
+        &scene,
+        "cyclic",
+        &opts,
+        &runs,
+        oit::compare::orbit::Orbit {
+            degrees: 20.0,
+            frames: 3,
+        },
+        &dir,
+        |_| {},
+    )
+    .unwrap();
+    let page = oit::compare::html::write_compare(&report, &dir).unwrap();
+    let profile = dir.join("chromium-profile");
+    let out = std::process::Command::new(&browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=10000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap_or_else(|e| panic!("running {}: {e}", browser.display()));
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let start = dom.find("<pre id=\"selfcheck\">").unwrap_or_else(|| {
+        panic!(
+            "no self-check in the dumped DOM; stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    }) + "<pre id=\"selfcheck\">".len();
+    let end = start + dom[start..].find("</pre>").unwrap();
+    let check: serde_json::Value = serde_json::from_str(&dom[start..end]).unwrap_or_else(|e| {
+        panic!(
+            "self-check '{}': {e} (the script did not run?)",
+            &dom[start..end]
+        )
+    });
+    // The reference's still and animation; per run its still, error map,
+    // animation and error animation; fixed:1 overflows on cyclic (two
+    // strips cross), so it has an overflow map too.
+    let overflow_maps = report
+        .runs
+        .iter()
+        .filter(|r| r.overflow_image.is_some())
+        .count();
+    assert_eq!(overflow_maps, 1, "fixed:1 has an overflow map");
+    let expected = 2 + 4 * runs.len() + overflow_maps;
+    assert_eq!(check["images"], expected, "{check}");
+    assert_eq!(check["loaded"], expected, "images that decoded: {check}");
+    assert_eq!(check["rows"], runs.len(), "{check}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -17,7 +17,7 @@
 //!    the element `#selfcheck` a JSON object `{"images": N, "loaded": M,
 //!    "rows": R}`: the images on the page, those that decoded, and the
 //!    table's rows. A headless browser's dump of the DOM then tells a test
-//!    whether the page works (`tests/report_html.rs`).
+//!    whether the page works (`tests/compare.rs`).
 
 use super::report::{notes, Report};
 use super::sweep::Sweep;

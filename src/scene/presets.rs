@@ -77,7 +77,7 @@ pub const PRESETS: &[Preset] = &[
     Preset {
         name: "smoke",
         description: "camera-facing particle quads with a soft radial alpha texture, mixed sizes, dense at the plume's base",
-        params: &[("particles", 600.0), ("alpha", 0.35)],
+        params: &[("particles", 1000.0), ("alpha", 0.35)],
     },
     Preset {
         name: "foliage",

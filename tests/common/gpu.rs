@@ -81,7 +81,8 @@ pub fn diff(a: &Frame, b: &Frame) -> Diff {
 }
 
 /// Every preset as the GPU tests render them, with the spec each was built
-/// from: `deep` at 16 layers, since its 4096 full-screen layers take
+/// from: the field's scenes (`hair`, `smoke`, `foliage`, `shells`) scaled
+/// down, `deep` at 16 layers, since its 4096 full-screen layers take
 /// minutes on lavapipe and peeling costs the square of the depth (measured
 /// on lavapipe at 128x128: peel 432 s for 48 layers, the A-buffer 7.4 s);
 /// the A-buffer alone runs the full 4096 (`tests/gpu.rs`'s
@@ -91,10 +92,17 @@ pub fn presets() -> Vec<(&'static str, Scene)> {
     oit::scene::presets::names()
         .into_iter()
         .map(|name| {
-            let spec = if name == "deep" {
-                "deep:layers=16"
-            } else {
-                name
+            let spec = match name {
+                "deep" => "deep:layers=16",
+                // The field's scenes at a size lavapipe peels in seconds
+                // (their defaults reach depth complexity 100 to 750):
+                // every structure kept (ponytail, plume, masked and
+                // blended leaves), depth complexity at most 20 or so.
+                "hair" => "hair:strands=60,segments=4",
+                "smoke" => "smoke:particles=40",
+                "foliage" => "foliage:leaves=40,branches=3",
+                "shells" => "shells:segments=12",
+                _ => name,
             };
             let scene =
                 oit::scene::presets::build(spec).unwrap_or_else(|e| panic!("preset {spec}: {e}"));
