@@ -609,7 +609,7 @@ fn html_report_loads_every_image_in_a_headless_browser() {
             "--dump-dom",
         ])
         .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("file://{}", page.display()))
+        .arg(format!("file://{}#selfcheck", page.display()))
         .output()
         .unwrap_or_else(|e| panic!("running {}: {e}", browser.display()));
     let dom = String::from_utf8_lossy(&out.stdout);
@@ -639,5 +639,7 @@ fn html_report_loads_every_image_in_a_headless_browser() {
     assert_eq!(check["images"], expected, "{check}");
     assert_eq!(check["loaded"], expected, "images that decoded: {check}");
     assert_eq!(check["rows"], runs.len(), "{check}");
+    assert_eq!(check["sorts"], true, "sorting by a numeric column: {check}");
+    assert_eq!(check["viewer"], true, "the full-size viewer's toggle: {check}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -16,8 +16,11 @@
 //! 3. **Self-check.** After the page has loaded, its script writes into
 //!    the element `#selfcheck` a JSON object `{"images": N, "loaded": M,
 //!    "rows": R}`: the images on the page, those that decoded, and the
-//!    table's rows. A headless browser's dump of the DOM then tells a test
-//!    whether the page works (`tests/compare.rs`).
+//!    table's rows. Opened as `report.html#selfcheck` it also sorts by the
+//!    first numeric column both ways and opens a run in the viewer and
+//!    toggles it to the reference and back, and adds `"sorts"` and
+//!    `"viewer"` (true when each behaved). A headless browser's dump of the
+//!    DOM then tells a test whether the page works (`tests/compare.rs`).
 
 use super::report::{notes, Report};
 use super::sweep::Sweep;
@@ -527,8 +530,33 @@ const SCRIPT: &str = r#"
     const imgs = Array.from(document.querySelectorAll('img')).filter(i => i.id !== 'big');
     const loaded = imgs.filter(i => i.complete && i.naturalWidth > 0).length;
     const rows = table ? table.tBodies[0].rows.length : 0;
-    document.getElementById('selfcheck').textContent =
-      JSON.stringify({ images: imgs.length, loaded: loaded, rows: rows });
+    const check = { images: imgs.length, loaded: loaded, rows: rows };
+    if (location.hash === '#selfcheck') {
+      // Exercise the page as a person would: sort by a numeric column both
+      // ways, open a run in the viewer and toggle to the reference.
+      const th = table && Array.from(table.querySelectorAll('th')).find(h => h.dataset.numeric === 'true');
+      if (th) {
+        const col = +th.dataset.col;
+        const values = () => Array.from(table.tBodies[0].rows)
+          .map(r => r.cells[col].dataset.v).filter(v => v !== undefined).map(parseFloat);
+        const ordered = (v, up) => v.every((x, i) => i === 0 || (up ? v[i - 1] <= x : v[i - 1] >= x));
+        th.click();
+        const up = ordered(values(), true);
+        th.click();
+        check.sorts = up && ordered(values(), false);
+      }
+      const run = document.querySelector('img.zoom[data-ref]');
+      if (run) {
+        run.click();
+        const opened = !viewer.hidden && big.src === run.src;
+        big.click();
+        const toggled = big.src === run.dataset.ref;
+        big.click();
+        check.viewer = opened && toggled && big.src === run.src;
+        viewer.hidden = true;
+      }
+    }
+    document.getElementById('selfcheck').textContent = JSON.stringify(check);
   });
 })();
 "#;
