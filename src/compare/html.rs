@@ -545,7 +545,10 @@ const SCRIPT: &str = r#"
         th.click();
         check.sorts = up && ordered(values(), false);
       }
-      const run = document.querySelector('img.zoom[data-ref]');
+      // A run whose render differs from the reference's, so that the
+      // toggle shows a change.
+      const run = Array.from(document.querySelectorAll('img.zoom[data-ref]'))
+        .find(i => i.src !== i.dataset.ref);
       if (run) {
         run.click();
         const opened = !viewer.hidden && big.src === run.src;
