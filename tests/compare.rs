@@ -594,8 +594,61 @@ fn html_report_loads_every_image_in_a_headless_browser() {
     )
     .unwrap();
     let page = oit::compare::html::write_compare(&report, &dir).unwrap();
+    let check = selfcheck(&browser, &page, &dir);
+    // The reference's still and animation; per run its still, error map,
+    // animation and error animation; fixed:1 overflows on cyclic (two
+    // strips cross), so it has an overflow map too.
+    let overflow_maps = report
+        .runs
+        .iter()
+        .filter(|r| r.overflow_image.is_some())
+        .count();
+    assert_eq!(overflow_maps, 1, "fixed:1 has an overflow map");
+    let expected = 2 + 4 * runs.len() + overflow_maps;
+    assert_eq!(check["images"], expected, "{check}");
+    assert_eq!(check["loaded"], expected, "images that decoded: {check}");
+    assert_eq!(check["rows"], runs.len(), "{check}");
+    assert_eq!(check["sorts"], true, "sorting by a numeric column: {check}");
+    assert_eq!(
+        check["viewer"], true,
+        "the full-size viewer's toggle: {check}"
+    );
+
+    // The sweep's page: its plot (with the `plots` feature) and a row per run.
+    let sweep_dir = dir.join("sweep");
+    let sweep = oit::compare::sweep::run_sweep(
+        &scene,
+        "cyclic",
+        &RenderOptions {
+            width: 24,
+            height: 24,
+            ..RenderOptions::default()
+        },
+        &[Backend::Cpu],
+        1,
+        |_| {},
+    )
+    .unwrap();
+    sweep.write(&sweep_dir).unwrap();
+    let page = oit::compare::html::write_sweep(&sweep, &sweep_dir).unwrap();
+    let check = selfcheck(&browser, &page, &sweep_dir);
+    let plots = usize::from(oit::compare::study::DRAWS_PLOTS);
+    assert_eq!(check["images"], plots, "{check}");
+    assert_eq!(check["loaded"], plots, "{check}");
+    assert_eq!(check["rows"], sweep.runs.len(), "{check}");
+    assert_eq!(check["sorts"], true, "{check}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Opens `page` in headless Chromium as `page#selfcheck` and returns the
+/// self-check object its script wrote into the DOM.
+fn selfcheck(
+    browser: &std::path::Path,
+    page: &std::path::Path,
+    dir: &std::path::Path,
+) -> serde_json::Value {
     let profile = dir.join("chromium-profile");
-    let out = std::process::Command::new(&browser)
+    let out = std::process::Command::new(browser)
         .args([
             "--headless",
             "--no-sandbox",
@@ -613,33 +666,45 @@ fn html_report_loads_every_image_in_a_headless_browser() {
         .output()
         .unwrap_or_else(|e| panic!("running {}: {e}", browser.display()));
     let dom = String::from_utf8_lossy(&out.stdout);
-    let start = dom.find("<pre id=\"selfcheck\">").unwrap_or_else(|| {
+    let tag = "<pre id=\"selfcheck\">";
+    let start = dom.find(tag).unwrap_or_else(|| {
         panic!(
-            "no self-check in the dumped DOM; stderr: {}",
+            "no self-check in the dumped DOM of {}; stderr: {}",
+            page.display(),
             String::from_utf8_lossy(&out.stderr)
         )
-    }) + "<pre id=\"selfcheck\">".len();
+    }) + tag.len();
     let end = start + dom[start..].find("</pre>").unwrap();
-    let check: serde_json::Value = serde_json::from_str(&dom[start..end]).unwrap_or_else(|e| {
+    serde_json::from_str(&dom[start..end]).unwrap_or_else(|e| {
         panic!(
-            "self-check '{}': {e} (the script did not run?)",
-            &dom[start..end]
+            "self-check '{}' of {}: {e} (the script did not run?)",
+            &dom[start..end],
+            page.display()
         )
-    });
-    // The reference's still and animation; per run its still, error map,
-    // animation and error animation; fixed:1 overflows on cyclic (two
-    // strips cross), so it has an overflow map too.
-    let overflow_maps = report
-        .runs
-        .iter()
-        .filter(|r| r.overflow_image.is_some())
-        .count();
-    assert_eq!(overflow_maps, 1, "fixed:1 has an overflow map");
-    let expected = 2 + 4 * runs.len() + overflow_maps;
-    assert_eq!(check["images"], expected, "{check}");
-    assert_eq!(check["loaded"], expected, "images that decoded: {check}");
-    assert_eq!(check["rows"], runs.len(), "{check}");
-    assert_eq!(check["sorts"], true, "sorting by a numeric column: {check}");
-    assert_eq!(check["viewer"], true, "the full-size viewer's toggle: {check}");
-    let _ = std::fs::remove_dir_all(&dir);
+    })
+}
+
+/// FLIP's 99th percentile sees what its mean hides: a 4x4 white patch on a
+/// 64x64 grey frame is 0.4% of the pixels; the mean FLIP stays small, the
+/// 99th percentile lands inside the patch's error.
+#[test]
+fn flip_p99_sees_a_small_bad_region_the_mean_hides() {
+    let reference = grey(64, 64);
+    let mut test = reference.clone();
+    for y in 30..34 {
+        for x in 30..34 {
+            test.pixels[y * 64 + x] = [1.0, 1.0, 1.0, 1.0];
+        }
+    }
+    let s = compare(&test, &reference).unwrap();
+    let (Some(mean), Some(p99)) = (s.flip, s.flip_p99) else {
+        assert!(!oit::compare::metrics::MEASURES_FLIP);
+        return;
+    };
+    assert!(
+        mean < 0.02 && p99 > 0.3 && p99 > 10.0 * mean,
+        "mean {mean}, p99 {p99}"
+    );
+    let same = compare(&reference, &reference).unwrap();
+    assert_eq!((same.flip, same.flip_p99), (Some(0.0), Some(0.0)));
 }

@@ -25,12 +25,25 @@ fn options(strategy: Strategy, size: u32) -> RenderOptions {
     }
 }
 
-#[test]
-fn every_field_preset_renders_with_every_strategy_and_the_exact_ones_agree() {
-    for (spec, scene) in common::gpu::presets()
+/// The field's presets as the tests render them: scaled down (as
+/// `common::gpu::presets` has them, and `hair` with 60 strands).
+fn field_scenes() -> Vec<(String, oit::Scene)> {
+    let mut v: Vec<(String, oit::Scene)> = common::gpu::presets()
         .into_iter()
         .filter(|(spec, _)| FIELD.iter().any(|f| spec.starts_with(f)))
-    {
+        .map(|(spec, s)| (spec.to_string(), s))
+        .collect();
+    v.push((HAIR.into(), presets::build(HAIR).unwrap()));
+    assert_eq!(v.len(), FIELD.len());
+    v
+}
+
+/// `hair` at a depth lavapipe peels in seconds (at most 9 layers at 48x48).
+const HAIR: &str = "hair:strands=60,segments=4";
+
+#[test]
+fn every_field_preset_renders_with_every_strategy_and_the_exact_ones_agree() {
+    for (spec, scene) in field_scenes() {
         let base = options(Strategy::ABuffer, 48);
         let truth = oit::render(&scene, &base).unwrap();
         let a = analyze(&scene, &base).unwrap();
@@ -255,4 +268,58 @@ fn a_still_orbit_scores_zero_for_every_strategy() {
         assert_eq!((o.temporal, o.pop_pixels), (0.0, 0), "{}", r.measures.label);
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `hair` on the GPU (it is not in the GPU agreement tests' presets: see
+/// `common::gpu::presets`): every strategy renders, with the CPU's
+/// fragment counts; the A-buffer matches the CPU's within 1/255 at every
+/// pixel but the head's silhouette pixel where the two z-buffers pick
+/// different triangles (64x64: pixel (26, 31) only, measured with every
+/// shading mode and with one strand or sixty).
+#[cfg(feature = "gpu")]
+#[test]
+fn hair_on_the_gpu() {
+    if common::gpu::gpu().is_none() {
+        return;
+    }
+    let scene = presets::build(HAIR).unwrap();
+    for s in Strategy::EVERY_KIND {
+        if s == Strategy::ZBuffer {
+            continue;
+        }
+        let o = options(s, 64);
+        let c = common::render_on(Backend::Cpu, &scene, &o);
+        let g = common::render_on(Backend::Gpu, &scene, &o);
+        assert_eq!(c.stats.fragments, g.stats.fragments, "{}", s.label());
+        assert_eq!(
+            c.stats.opaque_fragments,
+            g.stats.opaque_fragments,
+            "{}",
+            s.label()
+        );
+        assert_eq!(
+            g.count_invalid(),
+            0,
+            "{}: NaN or negative values",
+            s.label()
+        );
+        if s == Strategy::ABuffer {
+            let bad: Vec<(usize, f32)> = c
+                .pixels
+                .iter()
+                .zip(&g.pixels)
+                .enumerate()
+                .map(|(i, (p, q))| {
+                    let d = (0..4).map(|k| (p[k] - q[k]).abs()).fold(0.0, f32::max);
+                    (i, if d.is_nan() { f32::INFINITY } else { d })
+                })
+                .filter(|&(_, d)| d > 1.0 / 255.0)
+                .collect();
+            let at: Vec<(usize, usize)> = bad.iter().map(|&(i, _)| (i % 64, i / 64)).collect();
+            assert!(
+                at.is_empty() || at == [(26, 31)],
+                "pixels off by > 1/255: {bad:?} at {at:?}"
+            );
+        }
+    }
 }
