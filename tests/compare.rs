@@ -46,6 +46,23 @@ fn one_channel_off_by_half() {
     assert!(flip > 0.0 && flip <= 1.0, "{flip}");
 }
 
+/// Frames that differ only in alpha are not equal: the metrics cover all
+/// four channels (a metric over RGB alone would measure these as equal).
+#[test]
+fn frames_differing_only_in_alpha() {
+    let reference = grey(4, 4);
+    let mut test = reference.clone();
+    test.pixels[6][3] = 0.75; // alpha 1 -> 0.75, colour untouched
+    let s = compare(&test, &reference).unwrap();
+    assert_eq!(s.max_abs, 0.25);
+    assert_eq!(s.bad_pixels, 1);
+    // One error of 0.25 among 64 values: mse = 0.0625 / 64 = 1/1024, rmse
+    // = 1/32 exactly (a power of two: sqrt and division are exact).
+    assert_eq!(s.rmse, 1.0 / 32.0);
+    assert_eq!(s.mean_abs, 0.25 / 64.0);
+    assert_eq!(s.psnr_db, Some(10.0 * 1024f64.log10()));
+}
+
 #[test]
 fn error_below_the_bad_pixel_threshold_is_not_bad() {
     let reference = Frame::filled(2, 2, [0.0; 4]);

@@ -7,14 +7,16 @@ use oit::scene::{AlphaMode, Camera, Illumination, Light, Material, Mesh, Scene, 
 use oit::{render, Backend, Error, OpacityModel, RenderOptions, Strategy};
 
 /// What `scene_render` asserts: every strategy and opacity model renders
-/// without a panic and without an invalid value (an `Err` is acceptable),
-/// and peeling until done equals the A-buffer bit for bit.
-fn check_every_strategy(scene: &Scene) {
+/// without a panic and without an invalid value, and peeling until done
+/// equals the A-buffer bit for bit. `refused` are the strategies that must
+/// refuse the scene (the z-buffer, where translucent fragments are in
+/// view), with an error naming the reason `why`; every other render must
+/// succeed (an `Err` there fails: a refusal is never accepted silently).
+fn check_every_strategy(scene: &Scene, refused: &[Strategy], why: &str) {
     scene.validate().expect("the fuzzed scene is valid");
-    let strategies = Strategy::EVERY_KIND;
     for opacity in OpacityModel::ALL {
         let mut frames = Vec::new();
-        for strategy in strategies {
+        for strategy in Strategy::EVERY_KIND {
             let opts = RenderOptions {
                 width: 8,
                 height: 8,
@@ -23,21 +25,36 @@ fn check_every_strategy(scene: &Scene) {
                 threads: Some(1),
                 ..RenderOptions::default()
             };
-            if let Ok(f) = render(scene, &opts) {
-                assert_eq!(f.count_invalid(), 0, "{strategy} / {opacity:?}");
-                frames.push((strategy, f));
+            match render(scene, &opts) {
+                Ok(f) => {
+                    assert!(
+                        !refused.contains(&strategy),
+                        "{strategy} / {opacity:?} rendered"
+                    );
+                    assert_eq!(f.count_invalid(), 0, "{strategy} / {opacity:?}");
+                    frames.push((strategy, f));
+                }
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(
+                        refused.contains(&strategy) && e.contains(why),
+                        "{strategy} / {opacity:?}: {e}"
+                    );
+                }
             }
         }
-        let get = |s: Strategy| frames.iter().find(|(k, _)| *k == s).map(|(_, f)| f);
-        if let (Some(a), Some(p)) = (
-            get(Strategy::ABuffer),
-            get(Strategy::Peel { max_layers: None }),
-        ) {
-            let bits = |f: &oit::Frame| -> Vec<u32> {
-                f.pixels.iter().flatten().map(|v| v.to_bits()).collect()
-            };
-            assert_eq!(bits(a), bits(p), "{opacity:?}");
+        if refused.contains(&Strategy::ABuffer) {
+            continue;
         }
+        let get = |s: Strategy| frames.iter().find(|(k, _)| *k == s).map(|(_, f)| f);
+        let (a, p) = (
+            get(Strategy::ABuffer).expect("the A-buffer renders"),
+            get(Strategy::Peel { max_layers: None }).expect("peel renders"),
+        );
+        let bits = |f: &oit::Frame| -> Vec<u32> {
+            f.pixels.iter().flatten().map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(a), bits(p), "{opacity:?}");
     }
 }
 
@@ -59,11 +76,12 @@ fn check_every_strategy(scene: &Scene) {
 /// stays for overflow, `overflowing_clip_coordinates_are_refused`.)
 ///
 /// The panic needs overflow checks, which `--release` turns off (without
-/// the fix this test then passes: the wrapped edge function happens to
+/// the fix the render then passes: the wrapped edge function happens to
 /// reject the triangle); the fuzz build has them, and replays the input
-/// (`fuzz/`: `cargo fuzz run scene_render -s none <artifact>`). Here the
-/// test keeps the invariants: no panic, no invalid value, peel equal to the
-/// A-buffer.
+/// (`fuzz/`: `cargo fuzz run scene_render -s none <artifact>`). So the
+/// render keeps the invariants (no panic, no invalid value, peel equal to
+/// the A-buffer), and [`the_fix_holds_without_overflow_checks`] checks the
+/// fix itself, which fails without it under `--release` too.
 #[test]
 fn vertex_at_the_eye_with_a_tiny_near_plane() {
     let scene = Scene {
@@ -112,7 +130,7 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
         }),
         ..Scene::default()
     };
-    check_every_strategy(&scene);
+    check_every_strategy(&scene, &[], "");
     let f = render(
         &scene,
         &RenderOptions {
@@ -130,7 +148,39 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
     // compositor, not only the opaque pass.
     let mut translucent = scene.clone();
     translucent.materials[0].alpha_mode = AlphaMode::Blend;
-    check_every_strategy(&translucent);
+    check_every_strategy(&translucent, &[], "");
+}
+
+/// The fix of crash-1a96d355, checked where it acts rather than through
+/// an overflow only a debug build sees: a vertex whose `w` is subnormal
+/// (1e-39: `1 / w` is infinite in f32) makes its triangle unplaceable
+/// (`clip_triangle` answers `Err(w)`, which the render turns into the
+/// error), and a window coordinate from such a `w` is clamped to
+/// `NDC_BOUND`, finite, so the snapped fixed-point vertex and the edge
+/// functions over it stay far inside i64 (the area equals its i128 value).
+#[test]
+fn the_fix_holds_without_overflow_checks() {
+    use oit::cpu::raster::{snap, ScreenTri};
+    use oit::vertex::clip::{clip_triangle, window_xy, NDC_BOUND};
+    let tiny = 1e-39f32;
+    assert!(tiny > 0.0 && !(1.0 / tiny).is_finite());
+    let clip = [
+        Vec4::new(0.0, 0.0, 0.0, tiny),
+        Vec4::new(1.0, 0.0, 0.5, 1.0),
+        Vec4::new(0.0, 1.0, 0.5, 1.0),
+    ];
+    assert_eq!(clip_triangle(clip).err(), Some(tiny));
+    let (x, y, _) = window_xy(Vec4::new(1.0, -1.0, 0.0, tiny), 8, 8, true);
+    assert_eq!((x, y), (4.0 + 4.0 * NDC_BOUND, 4.0 + 4.0 * NDC_BOUND));
+    let (sx, sy) = (
+        [snap(x), snap(-4.0), snap(x)],
+        [snap(y), snap(y), snap(-4.0)],
+    );
+    let (t, _, _) = ScreenTri::new(sx, sy, 8, 8).expect("covers the viewport");
+    let wide = |i: usize| (sx[i] as i128, sy[i] as i128);
+    let ((ax, ay), (bx, by), (cx, cy)) = (wide(0), wide(1), wide(2));
+    let area = ((cx - ax) * (by - ay) - (cy - ay) * (bx - ax)).abs();
+    assert_eq!(t.area as i128, area);
 }
 
 /// A triangle whose clip-space coordinates overflow f32 (vertices at
@@ -172,7 +222,11 @@ fn overflowing_clip_coordinates_are_refused() {
         ..Scene::default()
     };
     scene.validate().expect("finite coordinates are valid");
-    check_every_strategy(&scene);
+    check_every_strategy(
+        &scene,
+        &Strategy::EVERY_KIND,
+        "cannot be placed on screen in f32",
+    );
     let opts = RenderOptions {
         width: 8,
         height: 8,
@@ -270,5 +324,5 @@ fn gouraud_with_a_huge_vertex_normal() {
         ],
         ..Scene::default()
     };
-    check_every_strategy(&scene);
+    check_every_strategy(&scene, &[Strategy::ZBuffer], "zbuffer cannot composite");
 }

@@ -192,14 +192,34 @@ fn corrupted_duck_json_is_an_error() {
     let mut b = bytes.clone();
     b[40..48].copy_from_slice(b"\xff\xfe\x00\x01\"]}{");
     expect_err(load_slice(&b, "corrupt"), "JSON");
-    // Every single-byte corruption of the JSON chunk, at a stride: an error
-    // or a scene, never a panic.
+}
+
+/// Every single-byte corruption of the Duck's JSON chunk, at a stride:
+/// never a panic; an error with a message, or a scene that passes
+/// validation (what a loaded scene promises the renderers). Some must be
+/// errors (a changed brace, quote or key name breaks the document).
+#[test]
+fn corrupted_duck_json_fails_cleanly_or_loads_a_valid_scene() {
+    let bytes = std::fs::read(DUCK).unwrap();
     let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let (mut errors, mut scenes) = (0, 0);
     for i in (20..20 + json_len).step_by(7) {
         let mut b = bytes.clone();
         b[i] = b[i].wrapping_add(1);
-        let _ = load_slice(&b, "flip");
+        match load_slice(&b, "flip") {
+            Ok(s) => {
+                s.validate()
+                    .unwrap_or_else(|e| panic!("byte {i}: loaded an invalid scene: {e}"));
+                scenes += 1;
+            }
+            Err(e) => {
+                assert!(!e.to_string().is_empty(), "byte {i}");
+                errors += 1;
+            }
+        }
     }
+    println!("{errors} errors, {scenes} scenes");
+    assert!(errors > 0 && scenes > 0, "{errors} errors, {scenes} scenes");
 }
 
 // ------------------------------------------------------ hand-written glTF

@@ -1126,15 +1126,65 @@ fn wgsl_shading_conforms() {
     println!("conformance: {} cases, worst {worst_ulp} ULP (opacity), worst relative {worst_rel:.2e} (BRDF terms)", cases.len());
 }
 
+/// The A-buffer's per-pixel sort (`sort_keys` in `shaders/abuffer.wgsl`)
+/// orders keys by depth, then primitive id, as the CPU does. No render on
+/// lavapipe can show the tie-break (its fragments of equal depth arrive in
+/// primitive order, already sorted), so the kernel sorts hand-made lists:
+/// equal depths in descending primitive order, alone and interleaved with
+/// other depths, short (insertion sort, up to 16 keys) and long (heap sort).
+#[test]
+fn abuffer_sort_breaks_depth_ties_by_primitive_id() {
+    let Some(g) = gpu() else { return };
+    let half = 0.5f32.to_bits();
+    for n in [2u32, 5, 16, 17, 40] {
+        let tied: Vec<[u32; 2]> = (0..n).map(|i| [half, n - 1 - i]).collect();
+        // Three depths (0.5 and the floats on either side), each group's
+        // ids descending, the groups interleaved.
+        let mixed: Vec<[u32; 2]> = (0..n).map(|i| [half + 1 - i % 3, n - 1 - i]).collect();
+        for keys in [tied, mixed] {
+            let mut want = keys.clone();
+            want.sort_unstable(); // (depth bits, primitive id), lexicographic
+            let got = conformance::sort_keys(g, &keys).unwrap();
+            assert_eq!(got, want, "{n} keys {keys:?}");
+        }
+    }
+}
+
 // ---- frames and caching ----
 
+/// A renderer compiles a shader variant once: a fresh renderer's second
+/// frame of the same scene finds the first frame's pipelines in its cache
+/// (one variant compiled, not two) and draws the same image (the GPU back
+/// end is deterministic); with timestamp queries, the frame is timed.
 #[test]
 fn second_frame_reuses_pipelines_and_reports_timing() {
-    let Some(g) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
+    // A renderer of its own: the shared one's cache holds other tests' variants.
+    let g = GpuRenderer::new().expect("an adapter exists (gpu() found one)");
     let scene = spheres_scene();
-    let o = opts(Strategy::ABuffer, Backend::Gpu);
+    let o = tweak(opts(Strategy::ABuffer, Backend::Gpu), |o| {
+        o.width = 16;
+        o.height = 16;
+    });
     let a = g.render(&scene, &o).unwrap();
+    assert_eq!(
+        g.compiled_variants().len(),
+        1,
+        "the first frame compiles its variant"
+    );
+    let families = g.compiled_families(&GpuRenderer::shader_features(&scene));
     let b = g.render(&scene, &o).unwrap();
+    assert_eq!(
+        g.compiled_variants().len(),
+        1,
+        "the second frame compiled its variant again"
+    );
+    assert_eq!(
+        g.compiled_families(&GpuRenderer::shader_features(&scene)),
+        families
+    );
     assert_eq!(a.pixels, b.pixels, "the GPU back end is deterministic");
     println!(
         "wall {:.1} ms, gpu {:?} ms",
@@ -1331,6 +1381,8 @@ fn strategies_agree_on_a_minified_floor() {
 }
 
 /// Timings for the report: `cargo test --release --test gpu timing -- --ignored --nocapture`.
+/// Ignored: 1024x1024 on lavapipe takes minutes. It prints the timings and
+/// holds each frame to the CPU's within [`assert_close`]'s bound.
 #[test]
 #[ignore]
 fn timing_spheres_1024() {
@@ -1353,5 +1405,9 @@ fn timing_spheres_1024() {
             d.rmse,
             d.bad_pixels
         );
+        // The timings are the report's; the frames they time must still be
+        // right (the file's agreement bound), and timed.
+        assert_close(&format!("spheres 1024x1024 {s}"), &c, &f);
+        assert!(f.timing.wall_ms > 0.0 && c.timing.wall_ms > 0.0);
     }
 }

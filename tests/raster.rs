@@ -83,9 +83,15 @@ proptest! {
         let n = tris.len();
         let ties = tie_census(&tris);
         let k = (seed as usize) % n;
-        let mut any: Vec<usize> = (0..n).collect();
+        let identity: Vec<usize> = (0..n).collect();
+        let mut any = identity.clone();
         any.rotate_left(k);
         any.reverse();
+        if n > 1 && any == identity {
+            // Two triangles rotated by one and reversed: swap them instead,
+            // so that every case of two or more triangles permutes them.
+            any.swap(0, 1);
+        }
         let keeping = keep_tied_order(&any, &ties);
         let x = render(&soup_scene(&tris), &opts(Strategy::ABuffer, W, H)).unwrap();
         let y = render(&soup_scene(&permuted(&tris, &any)), &opts(Strategy::ABuffer, W, H)).unwrap();

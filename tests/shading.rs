@@ -128,3 +128,172 @@ fn mip_level_follows_the_screen_footprint() {
         }
     }
 }
+
+/// Phong shading interpolates vertex normals with perspective-correct
+/// weights. A triangle receding from depth 1.1 to 8 with three distinct
+/// vertex normals, lit head-on (`l = +z`, irradiance pi, `kd = 1`, no
+/// specular): each pixel is `max(n.z, 0)` of the normal interpolated with
+/// the weights of the point its centre's ray hits, computed here by
+/// ray-plane intersection in f64. Screen-space weights put the far vertex's
+/// normal where the near ones belong (0.46 off here).
+#[test]
+fn phong_normals_use_perspective_correct_weights() {
+    use glam::DVec3;
+    const N: u32 = 16;
+    let p = [
+        Vec3::new(-1.0, -1.0, -1.1),
+        Vec3::new(1.0, -1.0, -1.1),
+        Vec3::new(0.0, 6.0, -8.0),
+    ];
+    let normals = [
+        Vec3::new(0.8, 0.0, 0.6),
+        Vec3::new(-0.8, 0.0, 0.6),
+        Vec3::new(0.0, 0.98, 0.2).normalize(),
+    ];
+    let mut s = Scene {
+        camera: Some(camera()),
+        lights: vec![Light::Directional {
+            direction: -Vec3::Z,
+            irradiance: Vec3::splat(std::f32::consts::PI),
+        }],
+        ..Scene::default()
+    };
+    let material = Material {
+        illumination: Illumination::BlinnPhong {
+            ka: 0.0,
+            kd: 1.0,
+            ks: 0.0,
+            shininess: 1.0,
+        },
+        shading: ShadingMode::Phong,
+        ..Material::default()
+    };
+    push_triangle(&mut s, p, material);
+    s.meshes[0].normals = normals.to_vec();
+    let f = render(&s, &opts(Strategy::ABuffer, N, N)).unwrap();
+    let [a, b, c] = p.map(|v| v.as_dvec3());
+    let face = (b - a).cross(c - a);
+    let (mut checked, mut worst) = (0, 0.0f64);
+    for y in 0..N {
+        for x in 0..N {
+            // The pixel centre's ray (90 degree field of view, square).
+            let d = DVec3::new(
+                2.0 * (x as f64 + 0.5) / N as f64 - 1.0,
+                1.0 - 2.0 * (y as f64 + 0.5) / N as f64,
+                -1.0,
+            );
+            let hit = d * (face.dot(a) / face.dot(d));
+            let area = |u: DVec3, v: DVec3, w: DVec3| (v - u).cross(w - u).dot(face);
+            let w = [area(hit, b, c), area(a, hit, c), area(a, b, hit)].map(|k| k / face.dot(face));
+            // Well inside only: coverage along the edges is the rasterizer's.
+            if w.iter().any(|&k| k < 0.03) {
+                continue;
+            }
+            let n = (0..3)
+                .map(|k| normals[k].as_dvec3() * w[k])
+                .sum::<DVec3>()
+                .normalize();
+            let got = f.pixels[(y * N + x) as usize];
+            let e = (got[0] as f64 - n.z.max(0.0)).abs();
+            worst = worst.max(e);
+            checked += 1;
+        }
+    }
+    println!("worst {worst} over {checked} pixels");
+    assert!(checked >= 40, "only {checked} pixels inside");
+    // The renderer's weights come from vertices snapped to 1/256 pixel and
+    // f32 arithmetic: measured below 2e-5 here; 2e-4 leaves a margin of 10
+    // and is far below screen-space weights' 0.46.
+    assert!(worst <= 2e-4, "worst {worst} over {checked} pixels");
+}
+
+/// A masked material discards fragments whose alpha is below the cutoff:
+/// an unlit white quad filling an 8x8 view, textured with an 8x8
+/// checkerboard of alpha 0.2 and 0.9 (one texel per pixel, sampled at its
+/// centre) and cut off at 0.5, leaves the background (transparent black)
+/// on the 0.2 squares and opaque white on the others.
+#[test]
+fn mask_discards_the_pixels_below_the_cutoff() {
+    use glam::{Vec2, Vec4};
+    use oit::scene::{AlphaMode, Texture, Wrap};
+    const N: u32 = 8;
+    let low = |x: u32, y: u32| (x + y) % 2 == 0;
+    let texels = (0..N * N)
+        .map(|i| {
+            let a = if low(i % N, i / N) { 0.2 } else { 0.9 };
+            Vec4::new(1.0, 1.0, 1.0, a)
+        })
+        .collect();
+    let mut s = Scene {
+        camera: Some(camera()),
+        textures: vec![Texture::base_only(
+            "checker",
+            N,
+            N,
+            texels,
+            Wrap::Repeat,
+            Wrap::Repeat,
+        )],
+        ..Scene::default()
+    };
+    let material = Material {
+        unlit: true,
+        alpha_mode: AlphaMode::Mask { cutoff: 0.5 },
+        base_color_texture: Some(0),
+        ..Material::default()
+    };
+    push_quad(&mut s, -1.0, 1.0, material);
+    s.meshes[0].uvs = Some(vec![
+        Vec2::new(0.0, 1.0),
+        Vec2::new(1.0, 1.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::ZERO,
+    ]);
+    let f = render(&s, &opts(Strategy::ABuffer, N, N)).unwrap();
+    for y in 0..N {
+        for x in 0..N {
+            let got = f.pixels[(y * N + x) as usize];
+            let want = if low(x, y) { [0.0; 4] } else { [1.0; 4] };
+            assert_eq!(got, want, "pixel ({x}, {y})");
+        }
+    }
+}
+
+/// Cook-Torrance at a grazing view, against a value computed by hand:
+/// `n = z`, `l = (0.6, 0, 0.8)`, `v = (-0.96, 0, 0.28)`, so
+/// `h = (-1, 0, 3) / sqrt(10)`, `n.h = 3 / sqrt(10)`, `v.h = 1.8 / sqrt(10)`,
+/// and the geometric term `min(1, 2 n.h n.v / v.h, 2 n.h n.l / v.h)` is
+/// `2 * 3 * 0.28 / 1.8 = 14/15`, below 1 (masking by the V-cavities).
+#[test]
+fn cook_torrance_at_a_grazing_angle_has_its_geometric_term() {
+    use oit::shading::illumination::brdf;
+    let (m, f0, kd) = (0.5f64, [0.04f64, 0.5, 0.9], 0.7f64);
+    let model = Illumination::CookTorrance {
+        roughness: m as f32,
+        f0: Vec3::new(0.04, 0.5, 0.9),
+        kd: kd as f32,
+    };
+    let (l, v) = (Vec3::new(0.6, 0.0, 0.8), Vec3::new(-0.96, 0.0, 0.28));
+    let r = brdf(&model, Vec3::Z, Vec3::X, Vec3::Y, l, v);
+    let (nl, nv) = (0.8f64, 0.28f64);
+    let nh = 3.0 / 10f64.sqrt();
+    let vh = 1.8 / 10f64.sqrt();
+    let g = 14.0 / 15.0;
+    assert!((2.0 * nh * nv / vh - g).abs() < 1e-12);
+    // Beckmann: tan^2 = (1 - c^2) / c^2 = 1/9.
+    let (c2, m2) = (nh * nh, m * m);
+    let d = (-(1.0 / 9.0) / m2).exp() / (std::f64::consts::PI * m2 * c2 * c2);
+    for k in 0..3 {
+        let fresnel = f0[k] + (1.0 - f0[k]) * (1.0 - vh).powi(5);
+        let want = fresnel * d * g / (4.0 * nl * nv);
+        let got = r.specular[k] as f64;
+        // f32 evaluation (exp, the normalised half vector, a division by
+        // the small 4 n.l n.v): a few ulps each; 1e-5 relative leaves a
+        // wide margin and is far below the 1/14 a missing G would add.
+        assert!(
+            (got - want).abs() <= 1e-5 * want,
+            "channel {k}: {got} against {want}"
+        );
+    }
+    assert!((r.diffuse.x as f64 - kd / std::f64::consts::PI).abs() < 1e-7);
+}

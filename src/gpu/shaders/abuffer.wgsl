@@ -116,19 +116,23 @@ fn heap_sort(start: u32, end: u32) {
     }
 }
 
+// One pixel's keys `frag_keys[start..end]`, sorted in place (also run by
+// the sort conformance kernel, conformance.wgsl).
+fn sort_keys(start: u32, end: u32) {
+    if end - start <= 16u {
+        insertion_sort(start, end);
+    } else {
+        heap_sort(start, end);
+    }
+}
+
 @compute @workgroup_size(64)
 fn cs_abuffer_sort(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
     if i >= tile.width * tile.height {
         return;
     }
-    let start = offsets[i];
-    let end = offsets[i + 1u];
-    if end - start <= 16u {
-        insertion_sort(start, end);
-    } else {
-        heap_sort(start, end);
-    }
+    sort_keys(offsets[i], offsets[i + 1u]);
 }
 
 @compute @workgroup_size(64)

@@ -56,3 +56,10 @@ fn cs_conformance(@builtin(global_invocation_id) gid: vec3<u32>) {
     conf_out[2u * i] = r0;
     conf_out[2u * i + 1u] = r1;
 }
+
+// The A-buffer's per-pixel sort (abuffer.wgsl `sort_keys`) over a hand-made
+// key list, all of `frag_keys` one pixel (src/gpu/conformance.rs `sort_keys`).
+@compute @workgroup_size(1)
+fn cs_sort_conformance() {
+    sort_keys(0u, arrayLength(&frag_keys));
+}
