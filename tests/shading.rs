@@ -283,8 +283,8 @@ fn cook_torrance_at_a_grazing_angle_has_its_geometric_term() {
     // Beckmann: tan^2 = (1 - c^2) / c^2 = 1/9.
     let (c2, m2) = (nh * nh, m * m);
     let d = (-(1.0 / 9.0) / m2).exp() / (std::f64::consts::PI * m2 * c2 * c2);
-    for k in 0..3 {
-        let fresnel = f0[k] + (1.0 - f0[k]) * (1.0 - vh).powi(5);
+    for (k, f0) in f0.into_iter().enumerate() {
+        let fresnel = f0 + (1.0 - f0) * (1.0 - vh).powi(5);
         let want = fresnel * d * g / (4.0 * nl * nv);
         let got = r.specular[k] as f64;
         // f32 evaluation (exp, the normalised half vector, a division by
