@@ -109,10 +109,38 @@ fn size_mismatch_names_both_sizes() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("4x4") && e.contains("8x4"), "{e}");
-    assert!(compare(&grey(0, 0), &grey(0, 0)).is_err());
+    for (w, h) in [(0, 0), (0, 3), (3, 0)] {
+        let e = compare(&grey(w, h), &grey(w, h)).unwrap_err().to_string();
+        assert!(e.contains("no pixels"), "{w}x{h}: {e}");
+    }
     let mut short = grey(4, 4);
     short.pixels.pop();
     assert!(compare(&short, &grey(4, 4)).is_err());
+}
+
+/// FLIP compares 8-bit sRGB, rounded to nearest: a value 0.7 of an 8-bit
+/// step above black is one step there, so FLIP sees it (truncation would
+/// make both black and FLIP 0).
+#[test]
+fn flip_input_rounds_to_the_nearest_8_bit_step() {
+    let reference = Frame::filled(4, 4, [0.0, 0.0, 0.0, 1.0]);
+    let mut test = reference.clone();
+    // sRGB 0.7/255 lies on the curve's linear segment: linear = srgb / 12.92.
+    test.pixels[5][1] = 0.7 / 255.0 / 12.92;
+    let flip = compare(&test, &reference).unwrap().flip.unwrap();
+    assert!(flip > 0.0, "{flip}");
+}
+
+/// A non-finite test value enters FLIP as the complement of the reference
+/// value: against white it is black, an error FLIP sees (white itself, or
+/// anything clamped to it, would be none).
+#[test]
+fn flip_sees_a_nan_against_white() {
+    let reference = Frame::filled(4, 4, [1.0; 4]);
+    let mut test = reference.clone();
+    test.pixels[5] = [f32::NAN, f32::NAN, f32::NAN, 1.0];
+    let flip = compare(&test, &reference).unwrap().flip.unwrap();
+    assert!(flip > 0.0, "{flip}");
 }
 
 #[test]

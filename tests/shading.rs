@@ -249,12 +249,17 @@ fn mask_discards_the_pixels_below_the_cutoff() {
         Vec2::new(1.0, 0.0),
         Vec2::ZERO,
     ]);
-    let f = render(&s, &opts(Strategy::ABuffer, N, N)).unwrap();
-    for y in 0..N {
-        for x in 0..N {
-            let got = f.pixels[(y * N + x) as usize];
-            let want = if low(x, y) { [0.0; 4] } else { [1.0; 4] };
-            assert_eq!(got, want, "pixel ({x}, {y})");
+    // Every strategy: a masked material is opaque, drawn by the opaque pass
+    // whatever composites the translucent ones (a painter that took it for
+    // translucent would blend the discarded squares at alpha 0.2).
+    for strategy in Strategy::EVERY_KIND {
+        let f = render(&s, &opts(strategy, N, N)).unwrap();
+        for y in 0..N {
+            for x in 0..N {
+                let got = f.pixels[(y * N + x) as usize];
+                let want = if low(x, y) { [0.0; 4] } else { [1.0; 4] };
+                assert_eq!(got, want, "{strategy}: pixel ({x}, {y})");
+            }
         }
     }
 }
