@@ -743,7 +743,8 @@ fn flip_p99_sees_a_small_bad_region_the_mean_hides() {
     }
     let s = compare(&test, &reference).unwrap();
     let (Some(mean), Some(p99)) = (s.flip, s.flip_p99) else {
-        assert!(!oit::compare::metrics::MEASURES_FLIP);
+        // Built without the `flip` feature: both absent, never made up.
+        assert_eq!((s.flip, s.flip_p99), (None, None));
         return;
     };
     assert!(
