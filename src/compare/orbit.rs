@@ -262,12 +262,13 @@ mod tests {
 
     #[test]
     fn a_constant_error_does_not_pop_a_changing_one_does() {
-        let refs = [frame(&[0.0, 0.5]), frame(&[0.2, 0.5]), frame(&[0.4, 0.5])];
-        // Wrong by 0.25 in pixel 0 in every frame: no change of error.
+        // Values and errors exact in binary, so that differences are exact.
+        let refs = [frame(&[0.0, 0.5]), frame(&[0.25, 0.5]), frame(&[0.5, 0.5])];
+        // Wrong by 0.125 in pixel 0 in every frame: no change of error.
         let mut steady = Temporal::default();
         for r in &refs {
             let mut t = r.clone();
-            t.pixels[0][0] += 0.25;
+            t.pixels[0][0] += 0.125;
             steady.add(&t, r);
         }
         assert_eq!(steady.score(), 0.0);

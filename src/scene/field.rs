@@ -49,39 +49,68 @@ impl Rng {
     }
 }
 
-/// A ribbon through `points` (at least two), `widths[k]` wide at point k,
-/// turned to face `eye` (a hair card): two vertices per point, two
-/// triangles per segment, normals facing the eye, tangents along the
-/// ribbon (for anisotropic highlights). Segments seen exactly end-on get
-/// an arbitrary side direction rather than a degenerate one.
+/// A ribbon through `points`, `widths[k]` wide at point k, turned to face
+/// `eye` (a hair card): a flat quad per segment (four vertices, two
+/// triangles), normals facing the eye, tangents along the ribbon (for
+/// anisotropic highlights). Segments seen exactly end-on get an arbitrary
+/// side direction rather than a degenerate one; fewer than two distinct
+/// points give an empty mesh.
 fn ribbon(name: String, points: &[Vec3], widths: &[f32], eye: Vec3, material: usize) -> Mesh {
     let mut m = Mesh {
         name,
         material,
         ..Mesh::default()
     };
+    // Points closer than this to the previous one are dropped (a strand
+    // pushed onto the scalp can land on the same point twice): a segment
+    // of zero length would give triangles of zero area.
+    let mut kept: Vec<(Vec3, f32)> = Vec::with_capacity(points.len());
+    for (&p, &w) in points.iter().zip(widths) {
+        if kept.last().is_none_or(|&(q, _)| (p - q).length() > 1e-5) {
+            kept.push((p, w));
+        }
+    }
+    if kept.len() < 2 {
+        return m;
+    }
     let (mut tangents, mut uvs) = (Vec::new(), Vec::new());
-    let last = points.len() - 1;
-    for (k, &p) in points.iter().enumerate() {
-        let t = (points[k.min(last - 1) + 1] - points[k.min(last - 1)]).normalize_or(Vec3::Y);
-        let to_eye = (eye - p).normalize_or(Vec3::Z);
+    let last = kept.len() - 1;
+    // One flat quad per segment, its own four vertices: a strand that
+    // turns past the view ray (where its comb meets the ponytail) cannot
+    // twist a shared cross-section into a bow tie, and every face's
+    // winding agrees with its normals by construction (below). The joints
+    // are a fraction of a pixel wide.
+    for k in 0..last {
+        let ((p, w0), (q, w1)) = (kept[k], kept[k + 1]);
+        let t = (q - p).normalize_or(Vec3::Y);
+        let to_eye = (eye - (p + q) * 0.5).normalize_or(Vec3::Z);
         let side = t
             .cross(to_eye)
             .try_normalize()
             .unwrap_or_else(|| t.any_orthonormal_vector());
-        // side x t points towards the eye (see the winding below).
+        // side x t faces the eye (t x to_eye is perpendicular to both).
         let n = side.cross(t).normalize_or(to_eye);
-        let half = side * widths[k] * 0.5;
-        m.positions.extend([p - half, p + half]);
-        m.normals.extend([n, n]);
-        tangents.extend([t.extend(1.0); 2]);
-        let v = k as f32 / last as f32;
-        uvs.extend([Vec2::new(0.0, v), Vec2::new(1.0, v)]);
-    }
-    for k in 0..last as u32 {
-        let (a, b, c, d) = (2 * k, 2 * k + 1, 2 * k + 3, 2 * k + 2);
-        // (b - a) x (c - a) ~ 2 side x t: the normal's side.
-        m.indices.extend([[a, b, c], [a, c, d]]);
+        let base = m.positions.len() as u32;
+        m.positions.extend([
+            p - side * (w0 * 0.5),
+            p + side * (w0 * 0.5),
+            q + side * (w1 * 0.5),
+            q - side * (w1 * 0.5),
+        ]);
+        m.normals.extend([n; 4]);
+        tangents.extend([t.extend(1.0); 4]);
+        let (v0, v1) = (k as f32 / last as f32, (k + 1) as f32 / last as f32);
+        uvs.extend([
+            Vec2::new(0.0, v0),
+            Vec2::new(1.0, v0),
+            Vec2::new(1.0, v1),
+            Vec2::new(0.0, v1),
+        ]);
+        // With d = q - p and s = side: (b - a) x (c - a) = w0 s x (d +
+        // (w0 + w1) s / 2) = w0 |d| (s x t), and (c - a) x (d' - a) for the
+        // second triangle works out the same: both along n.
+        m.indices
+            .extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
     }
     m.tangents = Some(tangents);
     m.uvs = Some(uvs);
