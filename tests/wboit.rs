@@ -405,12 +405,31 @@ fn agree(what: &str, scene: &Scene, st: Strategy) {
         d.bad_pixels
     );
     assert_eq!(cpu.stats.fragments, gpu.stats.fragments, "{what}");
-    assert_eq!(
-        cpu.stats.saturated_pixels, gpu.stats.saturated_pixels,
-        "{what}"
-    );
-    assert_eq!(
-        cpu.stats.underflow_pixels, gpu.stats.underflow_pixels,
-        "{what}"
-    );
+    // Equal counts, except where a translucent material's alpha comes from
+    // a texture: the GPU samples it within rounding of the CPU, so a pixel
+    // whose fp16 weight lies at the underflow (or overflow) threshold can
+    // flip (measured: `smoke:particles=24` underflow 34 on the CPU, 33 on
+    // lavapipe). Allowed: 0.1% of the pixels (4 at 64x64).
+    let textured = scene
+        .materials
+        .iter()
+        .any(|m| m.is_translucent() && m.base_color_texture.is_some());
+    let slack = if textured { n as u64 / 1000 } else { 0 };
+    for (counter, c, g) in [
+        (
+            "saturated",
+            cpu.stats.saturated_pixels,
+            gpu.stats.saturated_pixels,
+        ),
+        (
+            "underflow",
+            cpu.stats.underflow_pixels,
+            gpu.stats.underflow_pixels,
+        ),
+    ] {
+        assert!(
+            c.abs_diff(g) <= slack,
+            "{what}: {counter} pixels {c} on the CPU, {g} on the GPU (slack {slack})"
+        );
+    }
 }
