@@ -153,16 +153,7 @@ pub fn heat_map(
     height: u32,
     scale: Option<f64>,
 ) -> Result<RgbaImage> {
-    if errors.len() != width as usize * height as usize {
-        return Err(Error::option(
-            "error map",
-            format!(
-                "{} errors for a {width}x{height} frame ({} pixels)",
-                errors.len(),
-                width as usize * height as usize
-            ),
-        ));
-    }
+    one_per_pixel(errors.len(), width, height, "error map", "errors")?;
     let max = scale.unwrap_or_else(|| errors.iter().flatten().copied().fold(0.0, f64::max));
     let (w, h) = (width, height);
     let (out_w, out_h) = error_map_size(w, h);
@@ -182,20 +173,30 @@ pub fn heat_map(
     Ok(img)
 }
 
+/// Checks that `len` values (`what`, for the error of `option`) are one
+/// per pixel of a `width` x `height` frame.
+fn one_per_pixel(
+    len: usize,
+    width: u32,
+    height: u32,
+    option: &'static str,
+    what: &str,
+) -> Result<()> {
+    let pixels = width as usize * height as usize;
+    if len != pixels {
+        return Err(Error::option(
+            option,
+            format!("{len} {what} for a {width}x{height} frame ({pixels} pixels)"),
+        ));
+    }
+    Ok(())
+}
+
 /// The overflow map of a `width` x `height` frame from its per-pixel counts
 /// (`Frame::overflow_map`): rule 5 of the module docs. Errors when the
 /// counts do not have one entry per pixel.
 pub fn overflow_map(counts: &[u32], width: u32, height: u32) -> Result<RgbaImage> {
-    if counts.len() != width as usize * height as usize {
-        return Err(Error::option(
-            "overflow map",
-            format!(
-                "{} counts for a {width}x{height} frame ({} pixels)",
-                counts.len(),
-                width as usize * height as usize
-            ),
-        ));
-    }
+    one_per_pixel(counts.len(), width, height, "overflow map", "counts")?;
     let max = counts.iter().copied().max().unwrap_or(0);
     let (out_w, out_h) = error_map_size(width, height);
     let mut img = RgbaImage::from_pixel(out_w, out_h, LEGEND_BACKGROUND);
