@@ -79,6 +79,14 @@ pub enum Error {
         /// The names that exist.
         known: String,
     },
+    /// A suite file (or its shards' records) is malformed or inconsistent.
+    #[error("suite {source_name}: {message}")]
+    Suite {
+        /// The suite file, shard folder or `built-in default`.
+        source_name: String,
+        /// What was wrong.
+        message: String,
+    },
     /// Drawing a plot failed (the message says what plotters reported).
     #[error("plot: {0}")]
     Plot(String),

@@ -23,6 +23,8 @@
 //!    DOM then tells a test whether the page works (`tests/compare.rs`).
 
 use super::report::{notes, Report};
+use super::suite::board::SuiteResult;
+use super::suite::run::CaseStatus;
 use super::sweep::Sweep;
 use crate::error::{Error, Result};
 use base64::Engine;
@@ -31,6 +33,9 @@ use std::path::{Path, PathBuf};
 
 /// File name of the page.
 pub const PAGE: &str = "report.html";
+
+/// File name of a suite's page.
+pub const SUITE_PAGE: &str = "suite.html";
 
 /// Writes `report.html` for `report` into `out_dir`, where its images are
 /// (written by the comparison), and returns its path. Errors name a missing
@@ -280,6 +285,142 @@ pub fn write_sweep(sweep: &Sweep, out_dir: &Path) -> Result<PathBuf> {
     write_page(out_dir, &format!("oit sweep: {}", sweep.scene), &body)
 }
 
+/// Writes `suite.html` for a suite's result into `out_dir`: what is
+/// missing or failed first, the leaderboard (sortable), then every case
+/// with a link to its own `report.html` where it has one. Returns its path.
+pub fn write_suite(result: &SuiteResult, out_dir: &Path) -> Result<PathBuf> {
+    let mut body = String::new();
+    let done = result
+        .cases
+        .iter()
+        .filter(|c| c.status == CaseStatus::Done)
+        .count();
+    let _ = write!(
+        body,
+        "<h1>suite: {}</h1><p>{} cases ({} done), {} shard{} merged of {}; plan {}; from {}. Reference of every case: cpu abuffer exact.</p>",
+        esc(&result.suite),
+        result.cases.len(),
+        done,
+        result.run.merged.len(),
+        if result.run.merged.len() == 1 { "" } else { "s" },
+        result.run.shards,
+        esc(&result.digest),
+        esc(&result.source)
+    );
+    if !result.problems.is_empty() || !result.run.missing_shards.is_empty() {
+        body.push_str("<div class=\"problems\"><h2>incomplete</h2><ul>");
+        for s in &result.run.missing_shards {
+            let _ = write!(body, "<li>shard {s}/{} not merged</li>", result.run.shards);
+        }
+        for s in &result.run.incomplete_shards {
+            let _ = write!(body, "<li>shard {s}/{} stopped before its end</li>", result.run.shards);
+        }
+        for p in &result.problems {
+            let _ = write!(body, "<li>{}</li>", esc(p));
+        }
+        body.push_str("</ul></div>");
+    }
+    body.push_str("<h2>leaderboard</h2>");
+    let columns = [
+        Col::text("backend"),
+        Col::text("strategy"),
+        Col::text("opacity"),
+        Col::num("cases"),
+        Col::num("skipped"),
+        Col::num("failed"),
+        Col::num("geomean ms"),
+        Col::num("rmse mean"),
+        Col::num("rmse worst"),
+        Col::text("worst case"),
+        Col::num("flip mean"),
+        Col::num("flip worst"),
+        Col::num("bytes/px"),
+        Col::num("exact"),
+        Col::num("overflow"),
+        Col::num("left out"),
+        Col::num("saturated px"),
+    ];
+    let opt = |v: Option<f64>, shown: fn(f64) -> String| v.map_or_else(Cell::missing, |x| Cell::num(x, shown(x)));
+    let rows: Vec<Vec<Cell>> = result
+        .leaderboard
+        .iter()
+        .map(|r| {
+            vec![
+                Cell::text(r.backend.clone()),
+                Cell::text(r.strategy.clone()),
+                Cell::text(r.opacity.clone()),
+                Cell::int(r.cases.into()),
+                Cell::int(r.skipped.into()),
+                Cell::int(r.failed.into()),
+                opt(r.time_geomean_ms, |x| format!("{x:.2}")),
+                opt(r.rmse_mean, short),
+                opt(r.rmse_worst, short),
+                Cell::text(r.rmse_worst_case.clone().unwrap_or_else(|| "-".into())),
+                Cell::opt(r.flip_mean),
+                Cell::opt(r.flip_worst),
+                opt(r.bytes_per_pixel, |x| format!("{x:.1}")),
+                Cell::int(r.exact.into()),
+                Cell::int(r.overflow),
+                Cell::int(r.left_out),
+                Cell::int(r.saturated_pixels),
+            ]
+        })
+        .collect();
+    table(&mut body, &columns, &rows);
+    body.push_str("<h2>cases</h2>");
+    let case_columns = [
+        Col::text("case"),
+        Col::text("scene"),
+        Col::text("size"),
+        Col::num("view deg"),
+        Col::num("fragments"),
+        Col::num("depth max"),
+        Col::num("runs"),
+        Col::num("skipped"),
+        Col::num("shard"),
+        Col::num("seconds"),
+        Col::text("status"),
+    ];
+    let case_rows: Vec<Vec<Cell>> = result
+        .cases
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let report_page = format!("{}/{}/{PAGE}", super::suite::run::CASES_DIR, c.info.id);
+            let linked = c.status == CaseStatus::Done
+                && result.spec.html
+                && out_dir.join(&report_page).is_file();
+            vec![
+                if linked {
+                    Cell::link(c.info.id.clone(), report_page)
+                } else {
+                    Cell::text(c.info.id.clone())
+                },
+                Cell::text(c.info.scene.clone()),
+                Cell::text(format!("{}x{}", c.info.width, c.info.height)),
+                Cell::num(f64::from(c.info.view_degrees), c.info.view_degrees.to_string()),
+                Cell::int(c.info.fragments),
+                Cell::int(c.info.depth_max.into()),
+                Cell::int(c.runs.len() as u64),
+                Cell::int(c.skipped.iter().map(|s| s.labels.len() as u64).sum()),
+                Cell::int(result.run.case_shard.get(i).copied().unwrap_or(0).into()),
+                opt(result.run.case_elapsed_s.get(i).copied().flatten(), |x| format!("{x:.1}")),
+                Cell::text(match (&c.status, &c.error) {
+                    (CaseStatus::Done, _) => "done".into(),
+                    (s, e) => format!("{s:?}: {}", e.as_deref().unwrap_or("")).to_lowercase(),
+                }),
+            ]
+        })
+        .collect();
+    table_with_id(&mut body, "cases", &case_columns, &case_rows);
+    write_page_named(
+        out_dir,
+        SUITE_PAGE,
+        &format!("oit suite: {}", result.suite),
+        &body,
+    )
+}
+
 /// A card: a title, then its image panes side by side.
 fn card(out: &mut String, title: String, panes: &[String]) {
     let _ = write!(
@@ -331,16 +472,22 @@ impl Col {
 struct Cell {
     shown: String,
     value: Option<f64>,
+    href: Option<String>,
 }
 
 impl Cell {
     fn text(shown: String) -> Cell {
-        Cell { shown, value: None }
+        Cell {
+            shown,
+            value: None,
+            href: None,
+        }
     }
     fn num(value: f64, shown: String) -> Cell {
         Cell {
             shown,
             value: Some(value),
+            href: None,
         }
     }
     fn sci(v: f64) -> Cell {
@@ -352,6 +499,14 @@ impl Cell {
     fn opt(v: Option<f64>) -> Cell {
         v.map_or_else(Cell::missing, |v| Cell::num(v, format!("{v:.4}")))
     }
+    /// Text linking to `href` (a relative path).
+    fn link(shown: String, href: String) -> Cell {
+        Cell {
+            shown,
+            value: None,
+            href: Some(href),
+        }
+    }
     /// Not measured: shown as `-`, sorted after every number.
     fn missing() -> Cell {
         Cell::text("-".into())
@@ -359,7 +514,12 @@ impl Cell {
 }
 
 fn table(out: &mut String, columns: &[Col], rows: &[Vec<Cell>]) {
-    out.push_str("<table id=\"runs\"><thead><tr>");
+    table_with_id(out, "runs", columns, rows)
+}
+
+/// A table; the script sorts the one with id `runs`.
+fn table_with_id(out: &mut String, id: &str, columns: &[Col], rows: &[Vec<Cell>]) {
+    let _ = write!(out, "<table id=\"{}\"><thead><tr>", esc(id));
     for (i, c) in columns.iter().enumerate() {
         let _ = write!(
             out,
@@ -385,9 +545,19 @@ fn table(out: &mut String, columns: &[Col], rows: &[Vec<Cell>]) {
                     };
                     let _ = write!(out, "<td data-v=\"{v}\">{}</td>", esc(&cell.shown));
                 }
-                None => {
-                    let _ = write!(out, "<td>{}</td>", esc(&cell.shown));
-                }
+                None => match &cell.href {
+                    Some(href) => {
+                        let _ = write!(
+                            out,
+                            "<td><a href=\"{}\">{}</a></td>",
+                            esc(href),
+                            esc(&cell.shown)
+                        );
+                    }
+                    None => {
+                        let _ = write!(out, "<td>{}</td>", esc(&cell.shown));
+                    }
+                },
             }
         }
         out.push_str("</tr>");
@@ -451,13 +621,17 @@ fn esc(s: &str) -> String {
 }
 
 fn write_page(out_dir: &Path, title: &str, body: &str) -> Result<PathBuf> {
+    write_page_named(out_dir, PAGE, title, body)
+}
+
+fn write_page_named(out_dir: &Path, name: &str, title: &str, body: &str) -> Result<PathBuf> {
     let page = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body>{body}\
 <div id=\"viewer\" hidden><div class=\"bar\"><span id=\"which\"></span> <button id=\"close\">close</button></div><img id=\"big\" alt=\"full size\"></div>\
 <pre id=\"selfcheck\"></pre><script>{SCRIPT}</script></body></html>\n",
         esc(title)
     );
-    let path = out_dir.join(PAGE);
+    let path = out_dir.join(name);
     std::fs::write(&path, page).map_err(|source| Error::Io {
         path: path.clone(),
         source,
@@ -475,7 +649,7 @@ th.asc::after{content:' \\25B2'}th.desc::after{content:' \\25BC'}\
 .sub{color:#555;font-size:12px;margin-top:6px;min-height:2.6em}.plot img{max-width:100%}\
 #viewer{position:fixed;inset:0;background:rgba(0,0,0,.85);overflow:auto;color:#fff;z-index:10}\
 #viewer .bar{position:sticky;top:0;padding:6px 10px;background:#222}\
-#big{image-rendering:pixelated;cursor:pointer;margin:10px}#selfcheck{color:#888;font-size:11px}";
+#big{image-rendering:pixelated;cursor:pointer;margin:10px}#selfcheck{color:#888;font-size:11px}.problems{color:#a00}";
 
 /// Sorting, the full-size viewer and the self-check (module docs, 2 and 3).
 const SCRIPT: &str = r#"

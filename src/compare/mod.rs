@@ -21,8 +21,8 @@
 //!    exact) reuses the reference frame instead of rendering it again: its
 //!    errors are then 0 by construction and its time is the reference's.
 //! 2. A run whose back end lacks its strategy ([`Error::Unsupported`]) is
-//!    skipped, said through `progress`, and left out of the report; any
-//!    other error ends the comparison.
+//!    skipped, said through `progress`, left out of the report's runs and
+//!    named in its `skipped`; any other error ends the comparison.
 //! 3. Labels must give distinct file names, none of them `reference`.
 //!
 //! The studies: error against run time, every strategy and knob timed:
@@ -44,6 +44,7 @@ pub mod scale;
 pub mod series;
 pub mod stability;
 pub mod study;
+pub mod suite;
 pub mod sweep;
 #[cfg(feature = "plots")]
 pub mod text;
@@ -237,6 +238,7 @@ fn comparison(
         None => vec![scene.camera_or_framing()],
     };
     let mut view = scene.clone();
+    let mut skipped = Vec::new();
     let mut states: Vec<Option<RunState>> = Vec::with_capacity(runs.len());
     let mut reference_animation = match orbit {
         Some(_) => Some(orbit::GifWriter::create(
@@ -295,6 +297,11 @@ fn comparison(
                     Ok(fr) => rendered = fr,
                     Err(e @ Error::Unsupported { .. }) if f == 0 => {
                         progress(&format!("skipped {}: {e}", spec.label));
+                        skipped.push(study::Skipped {
+                            backend: spec.backend.name().into(),
+                            labels: vec![spec.label.clone()],
+                            reason: e.to_string(),
+                        });
                         states.push(None);
                         continue;
                     }
@@ -376,6 +383,7 @@ fn comparison(
         },
         orbit,
         runs: Vec::with_capacity(runs.len()),
+        skipped,
     };
     for (state, stem) in states.into_iter().zip(&stems[1..]) {
         let Some(state) = state else { continue };

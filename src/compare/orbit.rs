@@ -76,17 +76,21 @@ impl Orbit {
     /// `base.up` through `base.target`; distance to the target, field of
     /// view and clip planes kept.
     pub fn cameras(&self, base: &Camera) -> Vec<Camera> {
-        let axis = base.up.normalize_or(Vec3::Y);
         (0..self.frames)
-            .map(|i| {
-                let angle = (self.degrees * i as f32 / (self.frames - 1) as f32).to_radians();
-                let turn = Quat::from_axis_angle(axis, angle);
-                Camera {
-                    eye: base.target + turn * (base.eye - base.target),
-                    ..*base
-                }
-            })
+            .map(|i| turned(base, self.degrees * i as f32 / (self.frames - 1) as f32))
             .collect()
+    }
+}
+
+/// `base` with its eye turned by `degrees` about `base.up` through
+/// `base.target` (the orbit's step, and a suite's camera variant); distance
+/// to the target, field of view and clip planes kept.
+pub fn turned(base: &Camera, degrees: f32) -> Camera {
+    let axis = base.up.normalize_or(Vec3::Y);
+    let turn = Quat::from_axis_angle(axis, degrees.to_radians());
+    Camera {
+        eye: base.target + turn * (base.eye - base.target),
+        ..*base
     }
 }
 

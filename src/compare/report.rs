@@ -53,6 +53,10 @@
 //! | `overflow_image` | string, only for strategies with bounded layers | file name of its overflow map (per pixel: fragments merged, tailed or dropped) |
 //! | `orbit` | object, only along an orbit | `frame_rmse` (array, per frame), `temporal` (the temporal score), `pop_pixels`, `pop_pixels_max`, `animation` and `error_animation` (GIF file names): see [`orbit`](super::orbit) |
 //!
+//! A run its back end does not support is left out of `runs` and named in
+//! `skipped` (absent when none): an array of `backend`, `labels` (array)
+//! and `reason` (what the back end said).
+//!
 //! Along an orbit (`oit compare --orbit DEGREES --frames N`) the report also
 //! has `orbit` (`degrees`, `frames`) beside `reference`, and each run's
 //! error measures (`rmse` to `non_finite`) are pooled over every frame,
@@ -105,6 +109,10 @@ pub struct Report {
     pub orbit: Option<super::orbit::Orbit>,
     /// The compared renders, in order.
     pub runs: Vec<RunReport>,
+    /// Runs the back end could not run ([`Error::Unsupported`](crate::Error::Unsupported)),
+    /// left out of `runs`, with what it said: absent from the JSON when none.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub skipped: Vec<super::study::Skipped>,
 }
 
 /// How the reference was rendered.

@@ -274,6 +274,22 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
         .collect()
 }
 
+/// Loads a scene by the name a user gives it: a `.gltf`/`.glb` file (by its
+/// extension, or any existing file), else a preset spec
+/// ([`presets::build`]: `name` or `name:key=value,...`).
+pub fn load(spec: &str) -> Result<Scene> {
+    let path = std::path::Path::new(spec);
+    let is_file = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+        || path.is_file();
+    if is_file {
+        gltf::load(path)
+    } else {
+        presets::build(spec)
+    }
+}
+
 impl Scene {
     /// Total triangle count.
     pub fn triangle_count(&self) -> usize {

@@ -3,13 +3,14 @@
 
 mod compare;
 mod progress;
+mod suite;
 mod sweep;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use oit::scene::{presets, ShadingMode};
 use oit::{Backend, OpacityModel, RenderOptions, Scene, Strategy};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(
@@ -41,6 +42,10 @@ enum Command {
     /// sweep.json, sweep.csv, an error-against-time plot; or, with --scale,
     /// how each strategy's time grows with the fragments.
     Sweep(sweep::Args),
+    /// Run a suite of comparisons (scenes x sizes x views x strategies x
+    /// back ends) with a leaderboard; `--shard I/N` runs a share of it,
+    /// `oit suite merge` combines the shares.
+    Suite(suite::Args),
     /// Run the extreme suite (stiff, deep, coplanar, far) against closed forms.
     Stability(StabilityArgs),
     /// Report what a scene and view need: primitive counts, depth complexity,
@@ -151,16 +156,7 @@ pub const NO_FLIP_NOTE: &str =
 
 /// Loads a preset or a glTF file.
 pub fn load_scene(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
-    let path = Path::new(spec);
-    let is_file = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
-        || path.is_file();
-    let mut scene = if is_file {
-        oit::scene::gltf::load(path)?
-    } else {
-        presets::build(spec)?
-    };
+    let mut scene = oit::scene::load(spec)?;
     if let Some(a) = force_alpha {
         scene.force_alpha(a)?;
     }
@@ -365,6 +361,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Compare(a) => compare::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Stability(a) => stability(a),
+        Command::Suite(a) => suite::run(a),
         Command::Throughput(a) => {
             let scene = load_scene(&a.scene, None)?;
             let opts = RenderOptions {

@@ -41,6 +41,16 @@ impl Progress {
         }
     }
 
+    /// Moves the bar, where there is one; says nothing off a terminal (for
+    /// steps too fine for a line each).
+    pub fn bar(&self, done: usize, total: usize, message: &str) {
+        if let Progress::Bar(pb) = self {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+            pb.set_message(message.to_string());
+        }
+    }
+
     /// A note above the bar, or a line.
     pub fn note(&self, line: &str) {
         match self {

@@ -71,7 +71,10 @@
 //!    origin, looking down its -Z, up its +Y; `yfov` and `znear` from the
 //!    file, `zfar` from the file or, for an infinite projection, the larger of
 //!    `1000 * znear` and twice the distance from the eye to the farthest
-//!    corner of the scene's bounds. The aspect ratio is the renderer's.
+//!    corner of the scene's bounds. The target (the point an orbit turns
+//!    about) is the point of the view ray nearest the centre of the
+//!    scene's bounds when that lies beyond `znear`, else a unit in front of
+//!    the eye. The aspect ratio is the renderer's.
 //!    Orthographic cameras are ignored (a line in [`LoadReport::notes`]).
 //!    Without a camera [`Scene::camera`] is `None` and the renderer frames the
 //!    bounds. Lights are not imported: the scene's light list stays empty,

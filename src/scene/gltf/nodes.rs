@@ -165,10 +165,20 @@ impl Importer<'_> {
         Ok(())
     }
 
-    /// Gives an infinite-projection camera a far plane past the scene.
+    /// Gives an infinite-projection camera a far plane past the scene, and
+    /// moves the camera's target along its view ray to the point nearest
+    /// the centre of the scene's bounds (where the ray passes the scene in
+    /// front of the eye), so that an orbit turns about the scene, not
+    /// about a point a unit in front of the eye.
     pub(super) fn finish_camera(&mut self) {
         let bounds = self.scene.bounds();
         if let Some(c) = &mut self.scene.camera {
+            if let (Some((lo, hi)), Some(fwd)) = (bounds, (c.target - c.eye).try_normalize()) {
+                let along = ((lo + hi) * 0.5 - c.eye).dot(fwd);
+                if along.is_finite() && along > c.znear {
+                    c.target = c.eye + fwd * along;
+                }
+            }
             if c.zfar.is_nan() {
                 let mut far = 1000.0 * c.znear;
                 if let Some((lo, hi)) = bounds {
