@@ -50,20 +50,36 @@ fn timeless(v: &Value) -> Value {
     }
 }
 
+/// The cells of a CSV line (RFC 4180 quotes: a scene spec has commas).
+fn cells(line: &str) -> Vec<String> {
+    let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            c => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
 /// `runs.csv` without its `time_ms` column.
-fn csv_without_time(p: &Path) -> Vec<String> {
+fn csv_without_time(p: &Path) -> Vec<Vec<String>> {
     let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let t = header.iter().position(|h| *h == "time_ms").unwrap();
+    let header = cells(text.lines().next().unwrap());
+    let t = header.iter().position(|h| h == "time_ms").unwrap();
     text.lines()
         .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| *i != t)
-                .map(|(_, c)| c)
-                .collect::<Vec<_>>()
-                .join(",")
+            let mut c = cells(l);
+            assert_eq!(c.len(), header.len(), "{l}");
+            c.remove(t);
+            c
         })
         .collect()
 }

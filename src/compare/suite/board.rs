@@ -13,7 +13,7 @@
 //! | `skipped` | cases that left it out (plan budget, or unsupported) |
 //! | `failed` | cases planned with it that failed or are missing |
 //! | `time_geomean_ms` | geometric mean of its `time_ms` (each at least 1 µs) |
-//! | `rmse_mean`, `rmse_worst`, `rmse_worst_case` | mean and largest RMSE, and the case of the largest (the first such) |
+//! | `rmse_mean`, `rmse_worst`, `rmse_worst_case` | mean and largest RMSE, and the case of the largest (the first such; null when the largest is 0) |
 //! | `flip_mean`, `flip_worst`, `flip_worst_case` | the same of mean FLIP (absent without the `flip` feature) |
 //! | `bytes_per_pixel` | mean over its cases of `peak_bytes` / pixels |
 //! | `overflow`, `left_out`, `saturated_pixels`, `underflow_pixels`, `guarded_pixels`, `non_finite` | totals over its cases |
@@ -222,16 +222,17 @@ pub fn leaderboard(cases: &[CaseEntry]) -> Vec<BoardRow> {
                 row.cases += 1;
                 log_t += m.time_ms.max(1e-3).ln();
                 rmse += m.rmse;
+                // The worst case is named only where it is wrong at all.
                 if row.rmse_worst.is_none_or(|w| m.rmse > w) {
                     row.rmse_worst = Some(m.rmse);
-                    row.rmse_worst_case = Some(c.info.id.clone());
+                    row.rmse_worst_case = (m.rmse > 0.0).then(|| c.info.id.clone());
                 }
                 if let Some(f) = m.flip {
                     flip += f;
                     flips += 1;
                     if row.flip_worst.is_none_or(|w| f > w) {
                         row.flip_worst = Some(f);
-                        row.flip_worst_case = Some(c.info.id.clone());
+                        row.flip_worst_case = (f > 0.0).then(|| c.info.id.clone());
                     }
                 }
                 bpp += m.peak_bytes as f64 / (f64::from(c.info.width) * f64::from(c.info.height));
