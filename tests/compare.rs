@@ -9,6 +9,9 @@ use oit::scene::{AlphaMode, Camera, Material, Mesh};
 use oit::{Backend, Frame, OpacityModel, RenderOptions, Scene, Strategy};
 use std::path::PathBuf;
 
+#[path = "common/browser.rs"]
+mod browser;
+
 fn grey(w: u32, h: u32) -> Frame {
     // 0.25 and 0.75 are exact in binary, so differences below are exact too.
     Frame::filled(w, h, [0.25, 0.25, 0.25, 1.0])
@@ -587,16 +590,6 @@ fn overflow_map_colours_counts_and_rejects_a_wrong_size() {
 
 /// The browser, for the HTML report's test: `OIT_CHROMIUM`, or `chromium`
 /// (Debian's package, which `.ci/run` installs) on the PATH.
-fn chromium() -> Option<std::path::PathBuf> {
-    if let Some(p) = std::env::var_os("OIT_CHROMIUM") {
-        return Some(p.into());
-    }
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .flat_map(|d| ["chromium", "chromium-browser"].map(|n| d.join(n)))
-        .find(|p| p.is_file())
-}
-
 /// `report.html` in a real browser: headless Chromium loads the page from
 /// its folder, runs its script, and the DOM it dumps holds the page's
 /// self-check: every image decoded and one table row per run. Skipped,
@@ -604,14 +597,7 @@ fn chromium() -> Option<std::path::PathBuf> {
 /// where that is a failure.
 #[test]
 fn html_report_loads_every_image_in_a_headless_browser() {
-    let Some(browser) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI: no chromium for the HTML report test (.ci/run installs Debian's chromium)"
-        );
-        eprintln!(
-            "skipped: no chromium on the PATH (apt-get install chromium, or set OIT_CHROMIUM)"
-        );
+    let Some(browser) = browser::chromium_or_skip("the HTML report test") else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("oit-html-{}", std::process::id()));
@@ -639,7 +625,7 @@ fn html_report_loads_every_image_in_a_headless_browser() {
     )
     .unwrap();
     let page = oit::compare::html::write_compare(&report, &dir).unwrap();
-    let check = selfcheck(&browser, &page, &dir);
+    let check = browser::selfcheck(&browser, &page, &dir);
     // The reference's still and animation; per run its still, error map,
     // animation and error animation; fixed:1 overflows on cyclic (two
     // strips cross), so it has an overflow map too.
@@ -676,57 +662,13 @@ fn html_report_loads_every_image_in_a_headless_browser() {
     .unwrap();
     sweep.write(&sweep_dir).unwrap();
     let page = oit::compare::html::write_sweep(&sweep, &sweep_dir).unwrap();
-    let check = selfcheck(&browser, &page, &sweep_dir);
+    let check = browser::selfcheck(&browser, &page, &sweep_dir);
     let plots = usize::from(oit::compare::study::DRAWS_PLOTS);
     assert_eq!(check["images"], plots, "{check}");
     assert_eq!(check["loaded"], plots, "{check}");
     assert_eq!(check["rows"], sweep.runs.len(), "{check}");
     assert_eq!(check["sorts"], true, "{check}");
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Opens `page` in headless Chromium as `page#selfcheck` and returns the
-/// self-check object its script wrote into the DOM.
-fn selfcheck(
-    browser: &std::path::Path,
-    page: &std::path::Path,
-    dir: &std::path::Path,
-) -> serde_json::Value {
-    let profile = dir.join("chromium-profile");
-    let out = std::process::Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--virtual-time-budget=10000",
-            "--dump-dom",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("file://{}#selfcheck", page.display()))
-        .output()
-        .unwrap_or_else(|e| panic!("running {}: {e}", browser.display()));
-    let dom = String::from_utf8_lossy(&out.stdout);
-    let tag = "<pre id=\"selfcheck\">";
-    let start = dom.find(tag).unwrap_or_else(|| {
-        panic!(
-            "no self-check in the dumped DOM of {}; stderr: {}",
-            page.display(),
-            String::from_utf8_lossy(&out.stderr)
-        )
-    }) + tag.len();
-    let end = start + dom[start..].find("</pre>").unwrap();
-    serde_json::from_str(&dom[start..end]).unwrap_or_else(|e| {
-        panic!(
-            "self-check '{}' of {}: {e} (the script did not run?)",
-            &dom[start..end],
-            page.display()
-        )
-    })
 }
 
 /// FLIP's 99th percentile sees what its mean hides: a 4x4 white patch on a

@@ -4,6 +4,8 @@
 //! what is missing and fails; shards of different plans refuse to merge.
 
 mod common;
+#[path = "common/browser.rs"]
+mod browser;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -199,7 +201,17 @@ fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
     // The CSV has a line per leaderboard row.
     let board_csv = std::fs::read_to_string(merged.join("suite.csv")).unwrap();
     assert_eq!(board_csv.lines().count(), board.len() + 1);
-    assert!(merged.join("suite.html").is_file());
+    // The page in a browser: the leaderboard's rows, every case linked to
+    // its own page, sorting both ways.
+    if let Some(chromium) = browser::chromium_or_skip("suite.html in a browser") {
+        let check = browser::selfcheck(&chromium, &merged.join("suite.html"), &root);
+        assert_eq!(check["rows"].as_u64(), Some(board.len() as u64), "{check}");
+        assert_eq!(check["sorts"], true, "{check}");
+        let page = std::fs::read_to_string(merged.join("suite.html")).unwrap();
+        assert_eq!(page.matches("/report.html\">").count(), cases.len(), "a link per case");
+        let first = cases[0]["id"].as_str().unwrap();
+        assert!(merged.join("cases").join(first).join("report.html").is_file());
+    }
 
     // A merge without shard 3 names it and its cases, writes the files,
     // and fails.
