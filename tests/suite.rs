@@ -353,6 +353,19 @@ fn bad_suite_files_are_named() {
     std::fs::write(&file, "name = \"x\"\n[[scenes]]\nscene = \"missing.glb\"\n").unwrap();
     let (ok, out) = oit(&["suite", s(&file), "--plan"]);
     assert!(!ok && out.contains("missing.glb"), "{out}");
+    // GPU runs where no adapter exists (the Vulkan loader pointed at no
+    // driver): refused once, up front, naming the way out.
+    let out = Command::new(env!("CARGO_BIN_EXE_oit"))
+        .args(["suite", "--default", "--plan"])
+        .env("VK_ICD_FILENAMES", root.join("no-such-driver.json"))
+        .env("VK_DRIVER_FILES", root.join("no-such-driver.json"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && text.contains("no GPU adapter") && text.contains("--backends cpu"),
+        "{text}"
+    );
     let (ok, out) = oit(&["suite", "--default", "--shard", "4/3", "--plan"]);
     assert!(!ok && out.contains("4/3"), "{out}");
     let (ok, out) = oit(&["suite", "merge", s(&root), "--out-dir", s(&root.join("m"))]);

@@ -44,7 +44,9 @@
 //!    there; on a hardware GPU raise the budget) is skipped, said before
 //!    anything runs and recorded with the reason. The plan is
 //!    the same on every machine that runs the same binary on the same file
-//!    and scenes; its digest ([`Plan::digest`]) ties shards to it.
+//!    and scenes; its digest ([`Plan::digest`]) ties shards to it. A suite
+//!    with GPU runs on a machine without an adapter is refused here, once,
+//!    rather than failing in every case.
 //! 3. **Shards** ([`assign`]): `--shard I/N` runs the cases that longest-
 //!    processing-time-first assignment of the estimated costs gives shard
 //!    `I` (largest case first, each to the shard with the least estimated
@@ -465,6 +467,17 @@ impl Suite {
                     });
                 }
             }
+        }
+        if cases
+            .iter()
+            .any(|c| c.runs.iter().any(|r| r.backend == Backend::Gpu))
+            && !crate::gpu_available()
+        {
+            // Every case would fail on its first GPU run: say it once, now.
+            return Err(suite_error(
+                &self.source,
+                "the suite runs on the GPU back end, and no GPU adapter is available here (Vulkan: on a machine without one, Mesa's lavapipe, apt-get install mesa-vulkan-drivers); or run its CPU half with --backends cpu".into(),
+            ));
         }
         let digest = digest(&self.file, &cases);
         Ok(Plan {
