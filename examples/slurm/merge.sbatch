@@ -7,7 +7,7 @@
 #SBATCH --cpus-per-task=1
 #SBATCH --output=oit-suite-merge-%j.out
 set -euo pipefail
-: "${OUT:?set OUT to the suite's output folder}"
+: "${OUT:?set OUT to the output folder of the suite}"
 OIT=${OIT:-oit}
 echo "job $SLURM_JOB_ID on $(hostname): merging $OUT/shard-* -> $OUT/merged"
 exec "$OIT" suite merge "$OUT"/shard-* --out-dir "$OUT/merged"

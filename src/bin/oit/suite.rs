@@ -221,7 +221,14 @@ fn child_case(
     })?;
     let job_path = dir.join("job.json");
     job.write(&job_path)?;
-    let exe = std::env::current_exe().map_err(|e| failed(format!("finding this program: {e}")))?;
+    // This very program, even when its file was replaced since it started
+    // (a rebuild): Linux keeps the running image at /proc/self/exe, so every
+    // case runs the build that planned the suite.
+    let exe = if cfg!(target_os = "linux") && std::path::Path::new("/proc/self/exe").exists() {
+        std::path::PathBuf::from("/proc/self/exe")
+    } else {
+        std::env::current_exe().map_err(|e| failed(format!("finding this program: {e}")))?
+    };
     let mut child = std::process::Command::new(exe)
         .arg("suite")
         .arg("--run-case")
