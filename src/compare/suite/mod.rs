@@ -346,7 +346,7 @@ impl Suite {
             }
             StrategyList::List(v) => v
                 .iter()
-                .map(|t| t.parse::<Strategy>().map_err(|e| err(e.to_string())))
+                .map(|t| t.parse::<Strategy>().map_err(|e| err(format!("strategy '{t}': {e}"))))
                 .collect::<Result<Vec<_>>>()?,
         };
         let models = s
@@ -354,7 +354,7 @@ impl Suite {
             .as_ref()
             .unwrap_or(&f.opacity)
             .iter()
-            .map(|t| t.parse::<OpacityModel>().map_err(|e| err(e.to_string())))
+            .map(|t| t.parse::<OpacityModel>().map_err(|e| err(format!("opacity '{t}': {e}"))))
             .collect::<Result<Vec<_>>>()?;
         let mut runs = Vec::new();
         for &b in &backends {
