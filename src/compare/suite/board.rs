@@ -275,6 +275,27 @@ pub fn merge(records: &[ShardRecord]) -> Result<SuiteResult> {
         message: "no shard records to merge".into(),
     })?;
     let n = first.shard.count;
+    for r in records {
+        // A record is a file a person may have edited: check what indexing
+        // below relies on.
+        let bad = |m: String| Error::Suite {
+            source_name: format!("shard {}", r.shard),
+            message: m,
+        };
+        if r.shard.index == 0 || r.shard.index > r.shard.count {
+            return Err(bad("its index is not in 1..=count".into()));
+        }
+        if r.assignment.len() != r.cases.len()
+            || r.assignment.iter().any(|&s| s == 0 || s > r.shard.count)
+        {
+            return Err(bad(format!(
+                "its assignment ({} entries) does not give each of its {} cases a shard in 1..={}",
+                r.assignment.len(),
+                r.cases.len(),
+                r.shard.count
+            )));
+        }
+    }
     let mut by_index: Vec<Option<&ShardRecord>> = vec![None; n as usize];
     for r in records {
         if r.digest != first.digest || r.shard.count != n {
@@ -324,8 +345,11 @@ pub fn merge(records: &[ShardRecord]) -> Result<SuiteResult> {
                 status: CaseStatus::Missing,
                 error: Some(match record {
                     None => format!("shard {shard}/{n} was not among the merged folders"),
-                    Some(_) => format!(
+                    Some(r) if r.status == ShardStatus::Running => format!(
                         "shard {shard}/{n} stopped before this case (its shard.json says running: killed, timed out or still running)"
+                    ),
+                    Some(_) => format!(
+                        "shard {shard}/{n} says it is done but has no result for this case (its shard.json was edited or truncated)"
                     ),
                 }),
                 report: None,
@@ -611,4 +635,75 @@ pub fn format_board(rows: &[BoardRow]) -> String {
         })
         .collect();
     crate::compare::report::aligned(&header, &body)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::suite::run::FORMAT;
+    use crate::compare::suite::{PlannedRun, Shard, SuiteFile};
+
+    fn record(index: u32, count: u32, assignment: Vec<u32>) -> ShardRecord {
+        let file: SuiteFile =
+            serde_json::from_str(r#"{"name":"t","scenes":[{"scene":"stack"}]}"#).unwrap();
+        let case = |id: &str| CaseInfo {
+            id: id.into(),
+            scene: "stack".into(),
+            force_alpha: None,
+            width: 8,
+            height: 8,
+            view_degrees: 0.0,
+            runs: vec![PlannedRun {
+                label: "abuffer-exact@cpu".into(),
+                backend: "cpu".into(),
+                strategy: "abuffer".into(),
+                opacity: "exact".into(),
+            }],
+            skipped: Vec::new(),
+            cost_ms: 1.0,
+            translucent_triangles: 2,
+            fragments: 64,
+            depth_max: 1,
+        };
+        ShardRecord {
+            format: FORMAT,
+            suite: "t".into(),
+            source: "t.json".into(),
+            digest: "d".into(),
+            shard: Shard { index, count },
+            status: ShardStatus::Done,
+            spec: file,
+            cases: vec![case("000"), case("001")],
+            assignment,
+            results: Vec::new(),
+            elapsed_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn malformed_records_are_refused_not_indexed() {
+        let e = merge(&[record(5, 3, vec![1, 2])]).unwrap_err().to_string();
+        assert!(e.contains("index"), "{e}");
+        let e = merge(&[record(1, 2, vec![1])]).unwrap_err().to_string();
+        assert!(e.contains("assignment"), "{e}");
+        let e = merge(&[record(1, 2, vec![1, 3])]).unwrap_err().to_string();
+        assert!(e.contains("assignment"), "{e}");
+        assert!(merge(&[]).is_err());
+    }
+
+    #[test]
+    fn a_missing_shard_leaves_its_cases_missing_and_the_result_incomplete() {
+        // Shard 1 of 2 given, done, but without a result for its case (an
+        // edited record); shard 2 not given.
+        let r = merge(&[record(1, 2, vec![1, 2])]).unwrap();
+        assert!(!r.complete);
+        assert_eq!(r.run.missing_shards, vec![2]);
+        assert_eq!(r.cases[1].status, CaseStatus::Missing);
+        assert!(r.cases[1].error.as_deref().unwrap().contains("shard 2/2 was not among"));
+        assert!(r.cases[0].error.as_deref().unwrap().contains("has no result"));
+        // The leaderboard counts the missing case as failed for its run.
+        assert_eq!(r.leaderboard[0].failed, 2);
+        assert_eq!(r.leaderboard[0].cases, 0);
+        assert_eq!(r.leaderboard[0].rmse_mean, None);
+    }
 }
