@@ -372,3 +372,32 @@ fn bad_suite_files_are_named() {
     assert!(!ok && out.contains("shard.json"), "{out}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The library's in-process runner (`run_shard`, what `--in-process` and
+/// library users run) and the CLI's process per case give the same suite.
+#[test]
+fn in_process_and_a_process_per_case_agree() {
+    use oit::compare::suite::{board, run, Shard, Suite};
+    let root = tmp("inproc");
+    let file = root.join("tiny.toml");
+    std::fs::write(
+        &file,
+        "name = \"tiny\"\nsizes = [\"20x16\"]\nstrategies = [\"abuffer\", \"mlab:2\", \"wboit:fp16\", \"painter-triangle\"]\nopacity = [\"exact\", \"linear\"]\n\
+         [[scenes]]\nscene = \"shells:segments=8\"\nviews = [0, -45]\n[[scenes]]\nscene = \"slabs\"\n",
+    )
+    .unwrap();
+    let suite = Suite::load(&file).unwrap();
+    let plan = suite.plan(|_| {}).unwrap();
+    assert_eq!(plan.cases.len(), 3);
+    assert_eq!(plan.cases[1].id, "001-shells_segments_8-20x16-v-45");
+    let lib = root.join("lib");
+    let record = run::run_shard(&suite, &plan, Shard::WHOLE, &lib, |_| {}).unwrap();
+    assert_eq!(record.status, run::ShardStatus::Done);
+    assert_eq!(record.results.len(), 3);
+    board::merge_dirs(std::slice::from_ref(&lib), &lib).unwrap();
+    let cli = root.join("cli");
+    let (ok, out) = oit(&["suite", s(&file), "--out-dir", s(&cli)]);
+    assert!(ok, "{out}");
+    assert_same_suite(&lib, &cli);
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -215,12 +215,8 @@ fn child_case(
         source_name: job.id.clone(),
         message,
     };
-    std::fs::create_dir_all(dir).map_err(|source| oit::Error::Io {
-        path: dir.to_owned(),
-        source,
-    })?;
-    let job_path = dir.join("job.json");
-    job.write(&job_path)?;
+    // `run_shard_with` wrote the job into the case's folder.
+    let job_path = dir.join(run::JOB_FILE);
     // This very program, even when its file was replaced since it started
     // (a rebuild): Linux keeps the running image at /proc/self/exe, so every
     // case runs the build that planned the suite.

@@ -56,7 +56,8 @@
 //! 4. **Files.** A shard writes `shard.json` ([`run::ShardRecord`]) before
 //!    its first case and again after every case, `"status": "running"`
 //!    until its last case is done; each case's comparison goes to
-//!    `cases/<id>/` (`report.json`, images, `report.html`). A case whose
+//!    `cases/<id>/` (`job.json`: what it runs, then `report.json`, images,
+//!    `report.html`). A case whose
 //!    comparison fails is recorded as failed with the error, and the shard
 //!    goes on. An unsharded run (shard 1/1) then writes the suite's files
 //!    into the same folder; shards are combined by [`board::merge_dirs`]

@@ -17,6 +17,9 @@ pub const SHARD_FILE: &str = "shard.json";
 /// The folder, under a shard's or a suite's output, of the cases.
 pub const CASES_DIR: &str = "cases";
 
+/// File name of a case's job, in its folder.
+pub const JOB_FILE: &str = "job.json";
+
 /// Version of the `shard.json` layout.
 pub const FORMAT: u32 = 1;
 
@@ -180,6 +183,13 @@ pub fn run_shard_with(
         let case_start = Instant::now();
         let dir = out_dir.join(CASES_DIR).join(&case.id);
         let job = CaseJob::of(suite, case);
+        // Every case folder records what it ran (and a child process reads
+        // it from there).
+        std::fs::create_dir_all(&dir).map_err(|source| Error::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        job.write(&dir.join(JOB_FILE))?;
         let mut step = |m: &str| {
             progress(Event::Step {
                 done: k,
