@@ -21,6 +21,8 @@ pub struct Drawn {
     pub gpu_ms: Option<f64>,
     /// Per pixel, fragments merged, tailed or dropped (`Frame::overflow_map`).
     pub overflow_map: Option<Vec<u32>>,
+    /// Where the time went, for back ends that measure it (`Timing::stages`).
+    pub stages: Option<crate::frame::Stages>,
 }
 
 /// A back end: drawing and a cost model, nothing else.

@@ -11,6 +11,65 @@ pub struct Timing {
     pub wall_ms: f64,
     /// GPU time from timestamp queries, milliseconds, where the back end has them.
     pub gpu_ms: Option<f64>,
+    /// Where the CPU back end's time went, stage by stage (`None` on the
+    /// GPU, whose passes `gpu_ms` times).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stages: Option<Stages>,
+}
+
+/// Where a CPU frame's time went, milliseconds. The serial stages
+/// (`vertex_ms`, `binning_ms`, `gather_ms`) and `tiles_ms` are wall time on
+/// the calling thread; the per-tile stages (`opaque_ms`, `translucent_ms`
+/// and the A-buffer's parts) are summed over the worker threads: thread
+/// time, which adds up to about the workers times `tiles_ms` when every
+/// worker is busy. Each tile's parts are nested intervals of one thread, so
+/// the A-buffer's `count + fill + sort + shade` never exceeds
+/// `translucent_ms`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Stages {
+    /// Vertex stage: transforming, clipping and setting up every triangle
+    /// (`cpu::setup::Prepared`).
+    pub vertex_ms: f64,
+    /// Binning the opaque and translucent triangles into screen tiles.
+    pub binning_ms: f64,
+    /// The parallel loop over the tiles, wall time.
+    pub tiles_ms: f64,
+    /// Thread time of the opaque pass (depth test and shading of the
+    /// nearest opaque surface per pixel).
+    pub opaque_ms: f64,
+    /// Thread time of the strategy's translucent work per tile (all of it:
+    /// rasterization, storage, sorting, shading, compositing).
+    pub translucent_ms: f64,
+    /// For the A-buffer: `translucent_ms` split into its passes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub abuffer: Option<AbufferStages>,
+    /// Copying the tiles into the frame and summing their counters.
+    pub gather_ms: f64,
+}
+
+/// The CPU A-buffer's translucent work per tile, thread time, ms.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct AbufferStages {
+    /// First rasterization pass: counting fragments per pixel (and the
+    /// prefix sum).
+    pub count_ms: f64,
+    /// Second rasterization pass: writing each fragment's key into place
+    /// (with the allocation of the keys).
+    pub fill_ms: f64,
+    /// Sorting every pixel's keys.
+    pub sort_ms: f64,
+    /// Shading each fragment and compositing front to back.
+    pub shade_ms: f64,
+}
+
+impl AbufferStages {
+    /// Adds `other` to `self`.
+    pub fn add(&mut self, other: &AbufferStages) {
+        self.count_ms += other.count_ms;
+        self.fill_ms += other.fill_ms;
+        self.sort_ms += other.sort_ms;
+        self.shade_ms += other.shade_ms;
+    }
 }
 
 /// Counters of the work a render did.

@@ -9,9 +9,14 @@
 //! fill pass and read once by the resolve. The bound is then
 //! `bandwidth / 16` fragments per second, and the report gives the fraction
 //! of it reached (shading, sorting and rasterization are what keep it low).
+//!
+//! With it, where the best frame's time went ([`Stages`]: the vertex stage,
+//! binning, the opaque pass, and the A-buffer's count and fill passes,
+//! sort and shading), and the nanoseconds per fragment and per triangle.
 
 use crate::composite::abuffer::BYTES_PER_FRAGMENT;
 use crate::error::Result;
+use crate::frame::Stages;
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -37,6 +42,14 @@ pub struct Throughput {
     pub bound_fragments_per_s_per_core: f64,
     /// Achieved over bound.
     pub fraction_of_bound: f64,
+    /// Where the best frame's time went ([`Stages`]).
+    pub stages: Stages,
+    /// Triangles of the scene (every mesh, before clipping).
+    pub triangles: u64,
+    /// Thread time of the translucent work per translucent fragment, ns.
+    pub ns_per_fragment: f64,
+    /// Vertex stage per triangle, ns.
+    pub ns_per_triangle: f64,
 }
 
 /// Copy bandwidth with `threads` workers over `bytes` per worker, best of `passes`.
@@ -68,11 +81,16 @@ pub fn measure(scene: &Scene, opts: &RenderOptions, repeat: usize) -> Result<Thr
     };
     let mut best = f64::INFINITY;
     let mut fragments = 0;
+    let mut stages = Stages::default();
     for _ in 0..repeat.max(1) + 1 {
         let f = crate::render(scene, &o)?;
-        best = best.min(f.timing.wall_ms);
+        if f.timing.wall_ms < best {
+            best = f.timing.wall_ms;
+            stages = f.timing.stages.unwrap_or_default();
+        }
         fragments = f.stats.fragments;
     }
+    let triangles = scene.triangle_count() as u64;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -88,5 +106,9 @@ pub fn measure(scene: &Scene, opts: &RenderOptions, repeat: usize) -> Result<Thr
         fragments_per_s_per_core: per_core,
         bound_fragments_per_s_per_core: bound,
         fraction_of_bound: per_core / bound,
+        stages,
+        triangles,
+        ns_per_fragment: stages.translucent_ms * 1e6 / fragments.max(1) as f64,
+        ns_per_triangle: stages.vertex_ms * 1e6 / triangles.max(1) as f64,
     })
 }

@@ -15,8 +15,15 @@ pub const BYTES_PER_FRAGMENT: u64 = 8;
 /// Sorts a pixel's keys and composites the fragments `shade` returns for
 /// them, front to back, stopping once nothing behind can show.
 #[inline]
-pub fn resolve(keys: &mut [u64], mut shade: impl FnMut(u64) -> Fragment) -> Accum {
+pub fn resolve(keys: &mut [u64], shade: impl FnMut(u64) -> Fragment) -> Accum {
     keys.sort_unstable();
+    resolve_sorted(keys, shade)
+}
+
+/// [`resolve`] of keys already in ascending order (the CPU A-buffer sorts
+/// a tile's pixels in a pass of its own, to time it).
+pub fn resolve_sorted(keys: &[u64], mut shade: impl FnMut(u64) -> Fragment) -> Accum {
+    debug_assert!(keys.windows(2).all(|w| w[0] <= w[1]), "keys not sorted");
     let mut acc = Accum::CLEAR;
     for &k in keys.iter() {
         acc = under(acc, &shade(k));

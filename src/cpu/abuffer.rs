@@ -13,8 +13,10 @@ use super::setup::Prepared;
 use super::shade::{shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
-use crate::composite::{abuffer::resolve, finish};
+use crate::composite::{abuffer::resolve_sorted, finish};
 use crate::error::{Error, Result};
+use crate::frame::AbufferStages;
+use std::time::Instant;
 use crate::strategy::{Demand, Strategy};
 
 /// Resolves one tile.
@@ -27,11 +29,15 @@ pub fn abuffer_tile(
     budget: u64,
 ) -> Result<TileOut> {
     let n = tile.len();
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let mut stages = AbufferStages::default();
+    let t = Instant::now();
     let mut offsets = vec![0u32; n + 1];
     opaque.for_each_in_front(prep, tile, list, |i, _, _, _, _| offsets[i + 1] += 1);
     for i in 0..n {
         offsets[i + 1] += offsets[i];
     }
+    stages.count_ms = ms(t);
     let total = offsets[n] as usize;
     // Checked before allocating: a tile never asks for more than its share
     // of the budget, and never drops a fragment to fit.
@@ -51,30 +57,42 @@ pub fn abuffer_tile(
             budget,
         });
     }
+    let t = Instant::now();
     let mut keys = vec![0u64; total];
     let mut cursor = offsets.clone();
     opaque.for_each_in_front(prep, tile, list, |i, _, _, _, k| {
         keys[cursor[i] as usize] = k;
         cursor[i] += 1;
     });
+    stages.fill_ms = ms(t);
+    // Sorted in a pass of its own (the same sort `resolve` does), so that
+    // the sort has a time of its own.
+    let t = Instant::now();
+    for i in 0..n {
+        keys[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable();
+    }
+    stages.sort_ms = ms(t);
+    let t = Instant::now();
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (x, y) = (
             tile.x0 + i as u32 % tile.width(),
             tile.y0 + i as u32 / tile.width(),
         );
-        let slice = &mut keys[offsets[i] as usize..offsets[i + 1] as usize];
-        let acc = resolve(slice, |k| {
+        let slice = &keys[offsets[i] as usize..offsets[i + 1] as usize];
+        let acc = resolve_sorted(slice, |k| {
             shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params)
         });
         pixels.push(finish(acc, opaque.base[i]));
     }
+    stages.shade_ms = ms(t);
     Ok(TileOut {
         pixels,
         fragments: total as u64,
         bytes: need,
         layers: offsets.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0),
         left_out: 0,
+        abuffer_stages: Some(stages),
         ..Default::default()
     })
 }

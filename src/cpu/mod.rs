@@ -26,7 +26,8 @@ pub mod wboit;
 use crate::backend::{pass_cost, BackEnd, Drawn};
 use crate::composite::painter::{object_order, triangle_order};
 use crate::error::{Error, Result};
-use crate::frame::{Frame, RenderStats};
+use crate::frame::{Frame, RenderStats, Stages};
+use std::time::Instant;
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use crate::strategy::Demand;
@@ -66,6 +67,8 @@ pub struct TileOut {
     /// Rasterization passes over the tile's translucent geometry (0 where
     /// a strategy does not count them); the frame's is the largest.
     pub passes: u32,
+    /// The A-buffer's passes, timed (`Stages::abuffer`).
+    pub abuffer_stages: Option<crate::frame::AbufferStages>,
 }
 
 /// The CPU renderer: the thread pool it renders on.
@@ -130,14 +133,20 @@ impl BackEnd for CpuRenderer {
             stats: frame.stats,
             gpu_ms: None,
             overflow_map: frame.overflow_map,
+            stages: frame.timing.stages,
         })
     }
 }
 
 fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     let (w, h) = (opts.width, opts.height);
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let mut stages = Stages::default();
+    let t = Instant::now();
     let prep = Prepared::new(scene, w, h, opts.shading);
     prep.check_placeable()?;
+    stages.vertex_ms = ms(t);
+    let t = Instant::now();
     let params = ShadeParams {
         opacity: opts.opacity,
         grazing: opts.grazing,
@@ -173,15 +182,20 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         ),
         _ => tiles::bin(&prep, tiles_x, tiles.len(), all.filter(translucent)),
     };
+    stages.binning_ms = ms(t);
     // Storage lives per tile, and a tile's lists are freed when it is done:
     // the CPU never holds the whole frame's fragments at once. `peak_bytes`
     // reports the frame's total (what a whole-frame implementation needs).
     // Tiles run concurrently: each gets an equal share of the memory budget.
     let tile_budget = opts.max_memory / rayon::current_num_threads().max(1) as u64;
-    let outs: Vec<(TileOut, u64)> = tiles
+    let tiles_start = Instant::now();
+    let outs: Vec<(TileOut, u64, f64, f64)> = tiles
         .par_iter()
-        .map(|t| -> Result<(TileOut, u64)> {
+        .map(|t| -> Result<(TileOut, u64, f64, f64)> {
+            let opaque_start = Instant::now();
             let o = opaque::opaque_tile(&prep, t, &opaque_lists[t.index], params, opts.background);
+            let opaque_ms = ms(opaque_start);
+            let translucent_start = Instant::now();
             let list = &translucent_lists[t.index];
             let out = match opts.strategy {
                 Strategy::ABuffer => {
@@ -215,16 +229,23 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
                     ))
                 }
             };
-            Ok((out, o.fragments))
+            Ok((out, o.fragments, opaque_ms, ms(translucent_start)))
         })
         .collect::<Result<_>>()?;
+    stages.tiles_ms = ms(tiles_start);
+    let gather_start = Instant::now();
     let mut frame = Frame::filled(w, h, opts.background);
     let mut stats = RenderStats::default();
     let mut overflow_map = outs
         .iter()
-        .any(|(o, _)| !o.overflow_map.is_empty())
+        .any(|(o, ..)| !o.overflow_map.is_empty())
         .then(|| vec![0u32; w as usize * h as usize]);
-    for (t, (out, opaque_frags)) in tiles.iter().zip(outs) {
+    for (t, (out, opaque_frags, opaque_ms, translucent_ms)) in tiles.iter().zip(outs) {
+        stages.opaque_ms += opaque_ms;
+        stages.translucent_ms += translucent_ms;
+        if let Some(a) = &out.abuffer_stages {
+            stages.abuffer.get_or_insert_with(Default::default).add(a);
+        }
         for (i, p) in out.pixels.iter().enumerate() {
             let (x, y) = (t.x0 + i as u32 % t.width(), t.y0 + i as u32 / t.width());
             frame.pixels[(y * w + x) as usize] = *p;
@@ -246,6 +267,8 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     }
     frame.stats = stats;
     frame.overflow_map = overflow_map;
+    stages.gather_ms = ms(gather_start);
+    frame.timing.stages = Some(stages);
     Ok(frame)
 }
 

@@ -416,6 +416,7 @@ impl BackEnd for GpuRenderer {
             stats,
             gpu_ms,
             overflow_map,
+            stages: None,
         })
     }
 }

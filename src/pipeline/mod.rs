@@ -77,6 +77,7 @@ pub fn render_on(backend: &dyn BackEnd, scene: &Scene, opts: &RenderOptions) -> 
         timing: Timing {
             wall_ms: wall.as_secs_f64() * 1e3,
             gpu_ms: drawn.gpu_ms,
+            stages: drawn.stages,
         },
         stats: drawn.stats,
         auto,
@@ -158,6 +159,7 @@ mod tests {
                 },
                 gpu_ms: None,
                 overflow_map: None,
+                stages: None,
             })
         }
     }
