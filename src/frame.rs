@@ -17,9 +17,9 @@ pub struct Timing {
     pub stages: Option<Stages>,
 }
 
-/// Where a CPU frame's time went, milliseconds. The serial stages
-/// (`vertex_ms`, `binning_ms`, `gather_ms`) and `tiles_ms` are wall time on
-/// the calling thread; the per-tile stages (`opaque_ms`, `translucent_ms`
+/// Where a CPU frame's time went, milliseconds. The frame stages
+/// (`vertex_ms`, parallel over triangles; `binning_ms`, `gather_ms`) and
+/// `tiles_ms` are wall time on the calling thread; the per-tile stages (`opaque_ms`, `translucent_ms`
 /// and the A-buffer's parts) are summed over the worker threads: thread
 /// time, which adds up to about the workers times `tiles_ms` when every
 /// worker is busy. Each tile's parts are nested intervals of one thread, so
