@@ -640,7 +640,7 @@ fn write_page_named(out_dir: &Path, name: &str, title: &str, body: &str) -> Resu
 }
 
 const STYLE: &str = "body{font:14px system-ui,sans-serif;margin:1.5em;background:#fafafa;color:#111}\
-table{border-collapse:collapse;margin:1em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}\
+table{border-collapse:collapse;margin:1em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}td{white-space:nowrap}\
 td:first-child,th:first-child,td:last-child{text-align:left}th{cursor:pointer;background:#eee;user-select:none}\
 th.asc::after{content:' \\25B2'}th.desc::after{content:' \\25BC'}\
 .grid{display:flex;flex-wrap:wrap;gap:12px}.card{margin:0;padding:8px;background:#fff;border:1px solid #ddd}\
