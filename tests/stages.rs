@@ -21,8 +21,16 @@ fn cpu_frames_say_where_their_time_went() {
     let s = f.timing.stages.expect("a CPU frame has its stages");
     let a = s.abuffer.expect("the A-buffer splits its tile time");
     let all = [
-        s.vertex_ms, s.binning_ms, s.tiles_ms, s.opaque_ms, s.translucent_ms, s.gather_ms,
-        a.count_ms, a.fill_ms, a.sort_ms, a.shade_ms,
+        s.vertex_ms,
+        s.binning_ms,
+        s.tiles_ms,
+        s.opaque_ms,
+        s.translucent_ms,
+        s.gather_ms,
+        a.count_ms,
+        a.fill_ms,
+        a.sort_ms,
+        a.shade_ms,
     ];
     assert!(all.iter().all(|v| v.is_finite() && *v >= 0.0), "{s:?}");
     // Nested intervals of one thread per tile: the parts cannot exceed the
@@ -30,12 +38,20 @@ fn cpu_frames_say_where_their_time_went() {
     let parts = a.count_ms + a.fill_ms + a.sort_ms + a.shade_ms;
     assert!(parts <= s.translucent_ms, "{parts} > {}", s.translucent_ms);
     // The serial stages and the tile loop happen within the frame's wall time.
-    assert!(s.vertex_ms + s.binning_ms + s.tiles_ms + s.gather_ms <= f.timing.wall_ms, "{s:?} {:?}", f.timing);
+    assert!(
+        s.vertex_ms + s.binning_ms + s.tiles_ms + s.gather_ms <= f.timing.wall_ms,
+        "{s:?} {:?}",
+        f.timing
+    );
     // Something was rasterized and shaded.
     assert!(a.shade_ms > 0.0 && a.count_ms > 0.0 && f.stats.fragments > 0);
 
     // Other strategies time their tile work as a whole.
-    let w = oit::render(&scene, &opts("wboit".parse::<Strategy>().unwrap(), Backend::Cpu)).unwrap();
+    let w = oit::render(
+        &scene,
+        &opts("wboit".parse::<Strategy>().unwrap(), Backend::Cpu),
+    )
+    .unwrap();
     let ws = w.timing.stages.unwrap();
     assert!(ws.abuffer.is_none() && ws.translucent_ms > 0.0, "{ws:?}");
 }
@@ -44,15 +60,33 @@ fn cpu_frames_say_where_their_time_went() {
 #[test]
 fn throughput_prints_the_breakdown() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_oit"))
-        .args(["throughput", "--scene", "spheres:count=8,segments=10", "--size", "64x64", "--repeat", "1"])
+        .args([
+            "throughput",
+            "--scene",
+            "spheres:count=8,segments=10",
+            "--size",
+            "64x64",
+            "--repeat",
+            "1",
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
-    for stage in ["vertex stage", "binning", "count pass", "fill pass", "sort", "shade+comp.", "ns of thread time per translucent fragment", "ns per triangle"] {
+    for stage in [
+        "vertex stage",
+        "binning",
+        "count pass",
+        "fill pass",
+        "sort",
+        "shade+comp.",
+        "ns of thread time per translucent fragment",
+        "ns per triangle",
+    ] {
         assert!(text.contains(stage), "no '{stage}' in {text}");
     }
-    let json: serde_json::Value = serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
     assert!(json["stages"]["abuffer"]["shade_ms"].as_f64().unwrap() > 0.0);
     assert!(json["ns_per_fragment"].as_f64().unwrap() > 0.0);
 }
@@ -61,7 +95,10 @@ fn throughput_prints_the_breakdown() {
 #[test]
 fn gpu_frames_have_no_cpu_stages() {
     if !oit::gpu_available() {
-        assert!(std::env::var("OIT_REQUIRE_GPU").map_or(true, |v| v != "1"), "OIT_REQUIRE_GPU=1 but no adapter");
+        assert!(
+            std::env::var("OIT_REQUIRE_GPU").map_or(true, |v| v != "1"),
+            "OIT_REQUIRE_GPU=1 but no adapter"
+        );
         eprintln!("skipping: no GPU adapter");
         return;
     }

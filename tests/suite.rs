@@ -3,9 +3,9 @@
 //! times); a merge that lacks a shard, or has one that stopped early, names
 //! what is missing and fails; shards of different plans refuse to merge.
 
-mod common;
 #[path = "common/browser.rs"]
 mod browser;
+mod common;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -104,7 +104,11 @@ fn case_files(dir: &Path) -> Vec<PathBuf> {
 /// the same case files, every image byte for byte.
 fn assert_same_suite(a: &Path, b: &Path) {
     let (ja, jb) = (json(&a.join("suite.json")), json(&b.join("suite.json")));
-    assert_eq!(timeless(&ja), timeless(&jb), "suite.json differs beyond times");
+    assert_eq!(
+        timeless(&ja),
+        timeless(&jb),
+        "suite.json differs beyond times"
+    );
     assert_eq!(
         csv_without_time(&a.join("runs.csv")),
         csv_without_time(&b.join("runs.csv"))
@@ -115,7 +119,11 @@ fn assert_same_suite(a: &Path, b: &Path) {
     for f in &files {
         let name = f.to_str().unwrap();
         if name.ends_with("report.json") {
-            assert_eq!(timeless(&json(&a.join(f))), timeless(&json(&b.join(f))), "{name}");
+            assert_eq!(
+                timeless(&json(&a.join(f))),
+                timeless(&json(&b.join(f))),
+                "{name}"
+            );
         } else if name.ends_with(".png") {
             images += 1;
             assert!(
@@ -144,7 +152,10 @@ fn whole_and_three_shards(args: &[&str], whole: &Path, merged: &Path, root: &Pat
         a.extend(["--shard", &shard, "--out-dir", s(&d)]);
         let (ok, out) = oit(&a);
         assert!(ok, "shard {i}: {out}");
-        assert!(!d.join("suite.json").exists(), "a shard writes only its own record");
+        assert!(
+            !d.join("suite.json").exists(),
+            "a shard writes only its own record"
+        );
         dirs.push(d);
     }
     let mut m = vec!["suite", "merge"];
@@ -159,7 +170,14 @@ fn whole_and_three_shards(args: &[&str], whole: &Path, merged: &Path, root: &Pat
 fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
     let root = tmp("default");
     let (whole, merged) = (root.join("whole"), root.join("merged"));
-    let args = ["suite", "--default", "--sizes", "16x16", "--backends", "cpu"];
+    let args = [
+        "suite",
+        "--default",
+        "--sizes",
+        "16x16",
+        "--backends",
+        "cpu",
+    ];
     let dirs = whole_and_three_shards(&args, &whole, &merged, &root);
     assert_same_suite(&whole, &merged);
 
@@ -171,7 +189,11 @@ fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
     let scenes: std::collections::BTreeSet<&str> =
         cases.iter().map(|c| c["scene"].as_str().unwrap()).collect();
     for p in oit::scene::presets::PRESETS {
-        assert!(scenes.contains(p.name), "{} not in the default suite", p.name);
+        assert!(
+            scenes.contains(p.name),
+            "{} not in the default suite",
+            p.name
+        );
     }
     assert!(scenes.iter().any(|s| s.ends_with("Duck.glb")));
     assert!(scenes.iter().any(|s| s.ends_with("AlphaBlendModeTest.glb")));
@@ -208,15 +230,30 @@ fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
         assert_eq!(check["rows"].as_u64(), Some(board.len() as u64), "{check}");
         assert_eq!(check["sorts"], true, "{check}");
         let page = std::fs::read_to_string(merged.join("suite.html")).unwrap();
-        assert_eq!(page.matches("/report.html\">").count(), cases.len(), "a link per case");
+        assert_eq!(
+            page.matches("/report.html\">").count(),
+            cases.len(),
+            "a link per case"
+        );
         let first = cases[0]["id"].as_str().unwrap();
-        assert!(merged.join("cases").join(first).join("report.html").is_file());
+        assert!(merged
+            .join("cases")
+            .join(first)
+            .join("report.html")
+            .is_file());
     }
 
     // A merge without shard 3 names it and its cases, writes the files,
     // and fails.
     let partial = root.join("partial");
-    let (ok, out) = oit(&["suite", "merge", s(&dirs[0]), s(&dirs[1]), "--out-dir", s(&partial)]);
+    let (ok, out) = oit(&[
+        "suite",
+        "merge",
+        s(&dirs[0]),
+        s(&dirs[1]),
+        "--out-dir",
+        s(&partial),
+    ]);
     assert!(!ok, "a merge that lacks a shard must fail: {out}");
     assert!(out.contains("missing shards: [3]"), "{out}");
     let p = json(&partial.join("suite.json"));
@@ -250,7 +287,10 @@ fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
     m.extend(dirs.iter().map(|d| s(d)));
     m.extend(["--out-dir", s(&stopped)]);
     let (ok, out) = oit(&m);
-    assert!(!ok && out.contains("stopped before their end: [3]"), "{out}");
+    assert!(
+        !ok && out.contains("stopped before their end: [3]"),
+        "{out}"
+    );
     let st = json(&stopped.join("suite.json"));
     assert_eq!(st["run"]["incomplete_shards"], serde_json::json!([3]));
     let case = st["cases"]
@@ -260,22 +300,44 @@ fn the_default_suite_merged_from_three_shards_equals_the_unsharded_run() {
         .find(|c| c["id"] == last["id"])
         .unwrap();
     assert_eq!(case["status"], "missing");
-    assert!(case["error"].as_str().unwrap().contains("stopped before this case"));
+    assert!(case["error"]
+        .as_str()
+        .unwrap()
+        .contains("stopped before this case"));
 
     // Shards of another plan (another size) refuse to merge.
     let other = root.join("other");
     let (ok, out) = oit(&[
-        "suite", "--default", "--sizes", "8x8", "--backends", "cpu", "--shard", "1/3", "--out-dir",
+        "suite",
+        "--default",
+        "--sizes",
+        "8x8",
+        "--backends",
+        "cpu",
+        "--shard",
+        "1/3",
+        "--out-dir",
         s(&other),
     ]);
     assert!(ok, "{out}");
     let (ok, out) = oit(&[
-        "suite", "merge", s(&other), s(&dirs[1]), s(&dirs[2]), "--out-dir", s(&root.join("mixed")),
+        "suite",
+        "merge",
+        s(&other),
+        s(&dirs[1]),
+        s(&dirs[2]),
+        "--out-dir",
+        s(&root.join("mixed")),
     ]);
     assert!(!ok && out.contains("not of the same suite plan"), "{out}");
     // The same shard twice is refused.
     let (ok, out) = oit(&[
-        "suite", "merge", s(&dirs[0]), s(&dirs[0]), "--out-dir", s(&root.join("twice")),
+        "suite",
+        "merge",
+        s(&dirs[0]),
+        s(&dirs[0]),
+        "--out-dir",
+        s(&root.join("twice")),
     ]);
     assert!(!ok && out.contains("given twice"), "{out}");
     let _ = std::fs::remove_dir_all(&root);
@@ -312,12 +374,13 @@ fn a_suite_file_on_both_back_ends_merges_to_the_unsharded_result() {
     let (ok, plan) = oit(&["suite", s(&file), "--plan"]);
     assert!(ok, "{plan}");
     assert!(
-        plan.contains("skipping in") && plan.contains("peel-exact@gpu") && plan.contains("gpu_budget_s"),
+        plan.contains("skipping in")
+            && plan.contains("peel-exact@gpu")
+            && plan.contains("gpu_budget_s"),
         "{plan}"
     );
     let (whole, merged) = (root.join("whole"), root.join("merged"));
-    whole_and_three_shards(&[
-        "suite", s(&file)], &whole, &merged, &root);
+    whole_and_three_shards(&["suite", s(&file)], &whole, &merged, &root);
     assert_same_suite(&whole, &merged);
     let suite = json(&whole.join("suite.json"));
     let cases = suite["cases"].as_array().unwrap();
@@ -344,9 +407,16 @@ fn a_suite_file_on_both_back_ends_merges_to_the_unsharded_result() {
 fn bad_suite_files_are_named() {
     let root = tmp("bad");
     let file = root.join("bad.toml");
-    std::fs::write(&file, "name = \"x\"\nsizes = [\"64x\"]\n[[scenes]]\nscene = \"stack\"\n").unwrap();
+    std::fs::write(
+        &file,
+        "name = \"x\"\nsizes = [\"64x\"]\n[[scenes]]\nscene = \"stack\"\n",
+    )
+    .unwrap();
     let (ok, out) = oit(&["suite", s(&file), "--plan"]);
-    assert!(!ok && out.contains("bad.toml") && out.contains("64x"), "{out}");
+    assert!(
+        !ok && out.contains("bad.toml") && out.contains("64x"),
+        "{out}"
+    );
     std::fs::write(&file, "name = \"x\"\n[[scenes]]\nscene = \"nosuch\"\n").unwrap();
     let (ok, out) = oit(&["suite", s(&file), "--plan"]);
     assert!(!ok && out.contains("nosuch"), "{out}");

@@ -313,7 +313,11 @@ pub fn write_suite(result: &SuiteResult, out_dir: &Path) -> Result<PathBuf> {
             let _ = write!(body, "<li>shard {s}/{} not merged</li>", result.run.shards);
         }
         for s in &result.run.incomplete_shards {
-            let _ = write!(body, "<li>shard {s}/{} stopped before its end</li>", result.run.shards);
+            let _ = write!(
+                body,
+                "<li>shard {s}/{} stopped before its end</li>",
+                result.run.shards
+            );
         }
         for p in &result.problems {
             let _ = write!(body, "<li>{}</li>", esc(p));
@@ -340,7 +344,9 @@ pub fn write_suite(result: &SuiteResult, out_dir: &Path) -> Result<PathBuf> {
         Col::num("left out"),
         Col::num("saturated px"),
     ];
-    let opt = |v: Option<f64>, shown: fn(f64) -> String| v.map_or_else(Cell::missing, |x| Cell::num(x, shown(x)));
+    let opt = |v: Option<f64>, shown: fn(f64) -> String| {
+        v.map_or_else(Cell::missing, |x| Cell::num(x, shown(x)))
+    };
     let rows: Vec<Vec<Cell>> = result
         .leaderboard
         .iter()
@@ -398,13 +404,18 @@ pub fn write_suite(result: &SuiteResult, out_dir: &Path) -> Result<PathBuf> {
                 },
                 Cell::text(c.info.scene.clone()),
                 Cell::text(format!("{}x{}", c.info.width, c.info.height)),
-                Cell::num(f64::from(c.info.view_degrees), c.info.view_degrees.to_string()),
+                Cell::num(
+                    f64::from(c.info.view_degrees),
+                    c.info.view_degrees.to_string(),
+                ),
                 Cell::int(c.info.fragments),
                 Cell::int(c.info.depth_max.into()),
                 Cell::int(c.runs.len() as u64),
                 Cell::int(c.skipped.iter().map(|s| s.labels.len() as u64).sum()),
                 Cell::int(result.run.case_shard.get(i).copied().unwrap_or(0).into()),
-                opt(result.run.case_elapsed_s.get(i).copied().flatten(), |x| format!("{x:.1}")),
+                opt(result.run.case_elapsed_s.get(i).copied().flatten(), |x| {
+                    format!("{x:.1}")
+                }),
                 Cell::text(match (&c.status, &c.error) {
                     (CaseStatus::Done, _) => "done".into(),
                     (s, e) => format!("{s:?}: {}", e.as_deref().unwrap_or("")).to_lowercase(),

@@ -16,8 +16,8 @@ use super::TileOut;
 use crate::composite::{abuffer::resolve_sorted, finish};
 use crate::error::{Error, Result};
 use crate::frame::AbufferStages;
-use std::time::Instant;
 use crate::strategy::{Demand, Strategy};
+use std::time::Instant;
 
 /// Resolves one tile.
 pub fn abuffer_tile(

@@ -27,7 +27,6 @@ use crate::backend::{pass_cost, BackEnd, Drawn};
 use crate::composite::painter::{object_order, triangle_order};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, RenderStats, Stages};
-use std::time::Instant;
 use crate::options::{Backend, RenderOptions, Strategy};
 use crate::scene::Scene;
 use crate::strategy::Demand;
@@ -35,6 +34,7 @@ use rayon::prelude::*;
 use setup::Prepared;
 use shade::ShadeParams;
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 /// The deepest view in which `auto` on the CPU peels rather than builds an
 /// A-buffer: a peel pass costs one rasterization of the translucent

@@ -393,16 +393,42 @@ fn run(cli: Cli) -> Result<()> {
             let thread = s.opaque_ms + s.translucent_ms;
             println!("where the best frame's {:.1} ms went (frame stages: wall ms; tile stages: thread ms summed over {} workers):", t.abuffer_ms, t.threads);
             let pct = |v: f64, of: f64| if of > 0.0 { 100.0 * v / of } else { 0.0 };
-            println!("  vertex stage  {:>9.2} ms  ({:.0} ns per triangle, {} triangles)", s.vertex_ms, t.ns_per_triangle, t.triangles);
+            println!(
+                "  vertex stage  {:>9.2} ms  ({:.0} ns per triangle, {} triangles)",
+                s.vertex_ms, t.ns_per_triangle, t.triangles
+            );
             println!("  binning       {:>9.2} ms", s.binning_ms);
             println!("  tiles (wall)  {:>9.2} ms", s.tiles_ms);
-            println!("    opaque      {:>9.2} ms  {:>5.1}% of tile thread time", s.opaque_ms, pct(s.opaque_ms, thread));
-            println!("    count pass  {:>9.2} ms  {:>5.1}%", a.count_ms, pct(a.count_ms, thread));
-            println!("    fill pass   {:>9.2} ms  {:>5.1}%", a.fill_ms, pct(a.fill_ms, thread));
-            println!("    sort        {:>9.2} ms  {:>5.1}%", a.sort_ms, pct(a.sort_ms, thread));
-            println!("    shade+comp. {:>9.2} ms  {:>5.1}%", a.shade_ms, pct(a.shade_ms, thread));
+            println!(
+                "    opaque      {:>9.2} ms  {:>5.1}% of tile thread time",
+                s.opaque_ms,
+                pct(s.opaque_ms, thread)
+            );
+            println!(
+                "    count pass  {:>9.2} ms  {:>5.1}%",
+                a.count_ms,
+                pct(a.count_ms, thread)
+            );
+            println!(
+                "    fill pass   {:>9.2} ms  {:>5.1}%",
+                a.fill_ms,
+                pct(a.fill_ms, thread)
+            );
+            println!(
+                "    sort        {:>9.2} ms  {:>5.1}%",
+                a.sort_ms,
+                pct(a.sort_ms, thread)
+            );
+            println!(
+                "    shade+comp. {:>9.2} ms  {:>5.1}%",
+                a.shade_ms,
+                pct(a.shade_ms, thread)
+            );
             println!("  gather        {:>9.2} ms", s.gather_ms);
-            println!("  {:.0} ns of thread time per translucent fragment ({} fragments)", t.ns_per_fragment, t.fragments);
+            println!(
+                "  {:.0} ns of thread time per translucent fragment ({} fragments)",
+                t.ns_per_fragment, t.fragments
+            );
             Ok(())
         }
         Command::Strategies => {

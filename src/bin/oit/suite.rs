@@ -130,7 +130,10 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     if args.plan {
-        println!("{:<44} {:>6} {:>8} {:>10} {:>6} {:>10}  shard", "case", "runs", "skipped", "fragments", "depth", "est. s");
+        println!(
+            "{:<44} {:>6} {:>8} {:>10} {:>6} {:>10}  shard",
+            "case", "runs", "skipped", "fragments", "depth", "est. s"
+        );
         for (c, s) in plan.cases.iter().zip(&assignment) {
             println!(
                 "{:<44} {:>6} {:>8} {:>10} {:>6} {:>10.1}  {s}/{}",
@@ -145,7 +148,9 @@ pub fn run(args: Args) -> Result<()> {
         }
         return Ok(());
     }
-    let out_dir = args.out_dir.expect("clap requires --out-dir without --plan");
+    let out_dir = args
+        .out_dir
+        .expect("clap requires --out-dir without --plan");
     let progress = |e: run::Event| match e {
         run::Event::Step {
             done,
@@ -179,7 +184,8 @@ pub fn run(args: Args) -> Result<()> {
         run::run_shard_with(&suite, &plan, shard, &out_dir, child_case, progress)
     };
     pb.finish();
-    let record = record.with_context(|| format!("running shard {shard} into {}", out_dir.display()))?;
+    let record =
+        record.with_context(|| format!("running shard {shard} into {}", out_dir.display()))?;
     let failed: Vec<&run::CaseResult> = record
         .results
         .iter()
@@ -194,7 +200,11 @@ pub fn run(args: Args) -> Result<()> {
             out_dir.join(run::SHARD_FILE).display()
         );
         if !failed.is_empty() {
-            bail!("{} of the shard's cases failed: {}", failed.len(), ids(&failed));
+            bail!(
+                "{} of the shard's cases failed: {}",
+                failed.len(),
+                ids(&failed)
+            );
         }
         return Ok(());
     }
@@ -250,7 +260,10 @@ fn child_case(
         .wait()
         .map_err(|e| failed(format!("waiting for the case's process: {e}")))?;
     if !status.success() {
-        let last: Vec<String> = tail.into_iter().filter(|l| !l.contains("XDG_RUNTIME_DIR")).collect();
+        let last: Vec<String> = tail
+            .into_iter()
+            .filter(|l| !l.contains("XDG_RUNTIME_DIR"))
+            .collect();
         return Err(failed(format!(
             "the case's process ended with {status}: {}",
             last.last().map(String::as_str).unwrap_or("no message")
@@ -260,7 +273,11 @@ fn child_case(
 }
 
 fn ids(failed: &[&run::CaseResult]) -> String {
-    failed.iter().map(|r| r.id.as_str()).collect::<Vec<_>>().join(", ")
+    failed
+        .iter()
+        .map(|r| r.id.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn merge(dirs: &[PathBuf], out_dir: &std::path::Path) -> Result<()> {
@@ -286,7 +303,10 @@ fn report(result: &board::SuiteResult, written: &[PathBuf]) -> Result<()> {
         println!("wrote {}", p.display());
     }
     if !result.run.missing_shards.is_empty() {
-        eprintln!("missing shards: {:?} of {}", result.run.missing_shards, result.run.shards);
+        eprintln!(
+            "missing shards: {:?} of {}",
+            result.run.missing_shards, result.run.shards
+        );
     }
     if !result.run.incomplete_shards.is_empty() {
         eprintln!(

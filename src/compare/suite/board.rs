@@ -202,21 +202,29 @@ pub fn leaderboard(cases: &[CaseEntry]) -> Vec<BoardRow> {
             let (mut log_t, mut rmse, mut flip, mut flips, mut bpp) = (0.0, 0.0, 0.0, 0u32, 0.0);
             for c in cases {
                 let skipped_here = c.skipped.iter().any(|s| {
-                    s.labels
-                        .iter()
-                        .any(|l| key_of_label(l, &s.backend).is_some_and(|(b, st, o)| is(&b, &st, &o)))
+                    s.labels.iter().any(|l| {
+                        key_of_label(l, &s.backend).is_some_and(|(b, st, o)| is(&b, &st, &o))
+                    })
                 });
                 if skipped_here {
                     row.skipped += 1;
                     continue;
                 }
                 if c.status != CaseStatus::Done {
-                    if c.info.runs.iter().any(|r| is(&r.backend, &r.strategy, &r.opacity)) {
+                    if c.info
+                        .runs
+                        .iter()
+                        .any(|r| is(&r.backend, &r.strategy, &r.opacity))
+                    {
                         row.failed += 1;
                     }
                     continue;
                 }
-                let Some(m) = c.runs.iter().find(|m| is(&m.backend, &m.strategy, &m.opacity)) else {
+                let Some(m) = c
+                    .runs
+                    .iter()
+                    .find(|m| is(&m.backend, &m.strategy, &m.opacity))
+                else {
                     continue;
                 };
                 row.cases += 1;
@@ -316,8 +324,12 @@ pub fn merge(records: &[ShardRecord]) -> Result<SuiteResult> {
         }
         *slot = Some(r);
     }
-    let missing_shards: Vec<u32> = (1..=n).filter(|&i| by_index[i as usize - 1].is_none()).collect();
-    let merged: Vec<u32> = (1..=n).filter(|&i| by_index[i as usize - 1].is_some()).collect();
+    let missing_shards: Vec<u32> = (1..=n)
+        .filter(|&i| by_index[i as usize - 1].is_none())
+        .collect();
+    let merged: Vec<u32> = (1..=n)
+        .filter(|&i| by_index[i as usize - 1].is_some())
+        .collect();
     let incomplete_shards: Vec<u32> = merged
         .iter()
         .copied()
@@ -596,8 +608,21 @@ pub fn format_board(rows: &[BoardRow]) -> String {
     let f = |v: Option<f64>, p: usize| v.map_or("-".into(), |x| format!("{x:.p$}"));
     let e = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.2e}"));
     let header = [
-        "backend", "strategy", "opacity", "cases", "skip", "fail", "geomean ms", "rmse mean",
-        "rmse worst", "worst case", "flip mean", "flip worst", "B/px", "exact", "notes",
+        "backend",
+        "strategy",
+        "opacity",
+        "cases",
+        "skip",
+        "fail",
+        "geomean ms",
+        "rmse mean",
+        "rmse worst",
+        "worst case",
+        "flip mean",
+        "flip worst",
+        "B/px",
+        "exact",
+        "notes",
     ];
     let body: Vec<Vec<String>> = order
         .iter()
@@ -699,8 +724,16 @@ mod tests {
         assert!(!r.complete);
         assert_eq!(r.run.missing_shards, vec![2]);
         assert_eq!(r.cases[1].status, CaseStatus::Missing);
-        assert!(r.cases[1].error.as_deref().unwrap().contains("shard 2/2 was not among"));
-        assert!(r.cases[0].error.as_deref().unwrap().contains("has no result"));
+        assert!(r.cases[1]
+            .error
+            .as_deref()
+            .unwrap()
+            .contains("shard 2/2 was not among"));
+        assert!(r.cases[0]
+            .error
+            .as_deref()
+            .unwrap()
+            .contains("has no result"));
         // The leaderboard counts the missing case as failed for its run.
         assert_eq!(r.leaderboard[0].failed, 2);
         assert_eq!(r.leaderboard[0].cases, 0);

@@ -321,7 +321,9 @@ impl Suite {
             .collect::<Result<Vec<_>>>()?;
         let views = s.views.clone().unwrap_or_else(|| f.views.clone());
         if let Some(v) = views.iter().find(|v| !(v.is_finite() && v.abs() <= 360.0)) {
-            return Err(err(format!("view {v} is not a turn in [-360, 360] degrees")));
+            return Err(err(format!(
+                "view {v} is not a turn in [-360, 360] degrees"
+            )));
         }
         let backends = s
             .backends
@@ -330,7 +332,7 @@ impl Suite {
             .iter()
             .map(|t| match t.parse::<Backend>() {
                 Ok(Backend::Auto) => Err(err(
-                    "back end 'auto' picks per frame: name cpu or gpu".into(),
+                    "back end 'auto' picks per frame: name cpu or gpu".into()
                 )),
                 Ok(b) => Ok(b),
                 Err(e) => Err(err(e.to_string())),
@@ -347,7 +349,10 @@ impl Suite {
             }
             StrategyList::List(v) => v
                 .iter()
-                .map(|t| t.parse::<Strategy>().map_err(|e| err(format!("strategy '{t}': {e}"))))
+                .map(|t| {
+                    t.parse::<Strategy>()
+                        .map_err(|e| err(format!("strategy '{t}': {e}")))
+                })
                 .collect::<Result<Vec<_>>>()?,
         };
         let models = s
@@ -355,7 +360,10 @@ impl Suite {
             .as_ref()
             .unwrap_or(&f.opacity)
             .iter()
-            .map(|t| t.parse::<OpacityModel>().map_err(|e| err(format!("opacity '{t}': {e}"))))
+            .map(|t| {
+                t.parse::<OpacityModel>()
+                    .map_err(|e| err(format!("opacity '{t}': {e}")))
+            })
             .collect::<Result<Vec<_>>>()?;
         let mut runs = Vec::new();
         for &b in &backends {
@@ -505,7 +513,8 @@ fn toml_or_json_default() -> Result<SuiteFile> {
     {
         Err(suite_error(
             "built-in default",
-            "this build has no TOML parser (the `toml` feature), and the default suite is TOML".into(),
+            "this build has no TOML parser (the `toml` feature), and the default suite is TOML"
+                .into(),
         ))
     }
 }
@@ -709,8 +718,14 @@ impl std::str::FromStr for Shard {
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| bad("write I/N, e.g. 2/4"))?;
-        let index: u32 = i.trim().parse().map_err(|_| bad("I is not a whole number"))?;
-        let count: u32 = n.trim().parse().map_err(|_| bad("N is not a whole number"))?;
+        let index: u32 = i
+            .trim()
+            .parse()
+            .map_err(|_| bad("I is not a whole number"))?;
+        let count: u32 = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a whole number"))?;
         if count == 0 || index == 0 || index > count {
             return Err(bad("needs 1 <= I <= N"));
         }
@@ -788,8 +803,7 @@ pub struct Work {
 /// version, as 16 hex digits.
 fn digest(file: &SuiteFile, cases: &[Case]) -> String {
     let infos: Vec<CaseInfo> = cases.iter().map(Case::info).collect();
-    let text = serde_json::to_string(&(env!("CARGO_PKG_VERSION"), file, infos))
-        .unwrap_or_default();
+    let text = serde_json::to_string(&(env!("CARGO_PKG_VERSION"), file, infos)).unwrap_or_default();
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);
@@ -804,7 +818,10 @@ mod tests {
 
     #[test]
     fn shards_parse_and_refuse_nonsense() {
-        assert_eq!("2/4".parse::<Shard>().unwrap(), Shard { index: 2, count: 4 });
+        assert_eq!(
+            "2/4".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 4 }
+        );
         for bad in ["0/4", "5/4", "1/0", "1", "a/2", "1/b", ""] {
             assert!(bad.parse::<Shard>().is_err(), "{bad}");
         }
@@ -834,25 +851,41 @@ mod tests {
     #[test]
     fn unknown_keys_and_bad_values_are_named() {
         let dir = Path::new(".");
-        let e = Suite::from_json(r#"{"name":"x","size":["8x8"],"scenes":[{"scene":"stack"}]}"#, "t.json", dir)
-            .unwrap_err()
-            .to_string();
+        let e = Suite::from_json(
+            r#"{"name":"x","size":["8x8"],"scenes":[{"scene":"stack"}]}"#,
+            "t.json",
+            dir,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("t.json") && e.contains("size"), "{e}");
-        let e = Suite::from_json(r#"{"name":"x","sizes":["8by8"],"scenes":[{"scene":"stack"}]}"#, "t.json", dir)
-            .unwrap_err()
-            .to_string();
+        let e = Suite::from_json(
+            r#"{"name":"x","sizes":["8by8"],"scenes":[{"scene":"stack"}]}"#,
+            "t.json",
+            dir,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("scenes[0]") && e.contains("8by8"), "{e}");
-        let e = Suite::from_json(r#"{"name":"x","scenes":[{"scene":"stack","strategies":["peel:x"]}]}"#, "t.json", dir)
-            .unwrap_err()
-            .to_string();
+        let e = Suite::from_json(
+            r#"{"name":"x","scenes":[{"scene":"stack","strategies":["peel:x"]}]}"#,
+            "t.json",
+            dir,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("peel:x"), "{e}");
         let e = Suite::from_json(r#"{"name":"x","scenes":[]}"#, "t.json", dir)
             .unwrap_err()
             .to_string();
         assert!(e.contains("no scenes"), "{e}");
-        let e = Suite::from_json(r#"{"name":"x","backends":["cpu","cpu"],"scenes":[{"scene":"stack"}]}"#, "t.json", dir)
-            .unwrap_err()
-            .to_string();
+        let e = Suite::from_json(
+            r#"{"name":"x","backends":["cpu","cpu"],"scenes":[{"scene":"stack"}]}"#,
+            "t.json",
+            dir,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("twice"), "{e}");
     }
 

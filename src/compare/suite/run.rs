@@ -341,7 +341,8 @@ pub fn run_job(job: &CaseJob, dir: &Path, progress: &mut dyn FnMut(&str)) -> Res
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let report = crate::compare::run_comparison(&scene, &job.scene, &base, &runs, dir, |m| progress(m))?;
+    let report =
+        crate::compare::run_comparison(&scene, &job.scene, &base, &runs, dir, |m| progress(m))?;
     if job.html {
         crate::compare::html::write_compare(&report, dir)?;
     }
