@@ -290,6 +290,16 @@ pub fn load(spec: &str) -> Result<Scene> {
     }
 }
 
+/// [`load`], then every material made translucent with `force_alpha`
+/// where one is given ([`Scene::force_alpha`]).
+pub fn load_with_alpha(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
+    let mut scene = load(spec)?;
+    if let Some(a) = force_alpha {
+        scene.force_alpha(a)?;
+    }
+    Ok(scene)
+}
+
 impl Scene {
     /// Total triangle count.
     pub fn triangle_count(&self) -> usize {

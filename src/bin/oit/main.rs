@@ -156,11 +156,7 @@ pub const NO_FLIP_NOTE: &str =
 
 /// Loads a preset or a glTF file.
 pub fn load_scene(spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
-    let mut scene = oit::scene::load(spec)?;
-    if let Some(a) = force_alpha {
-        scene.force_alpha(a)?;
-    }
-    Ok(scene)
+    Ok(oit::scene::load_with_alpha(spec, force_alpha)?)
 }
 
 fn render(a: RenderArgs) -> Result<()> {

@@ -394,11 +394,7 @@ impl Suite {
     /// Loads a scene of the suite (module docs, rule 2), `force_alpha`
     /// applied.
     pub fn load_scene(&self, spec: &str, force_alpha: Option<f32>) -> Result<Scene> {
-        let mut scene = crate::scene::load(&self.scene_source(spec))?;
-        if let Some(a) = force_alpha {
-            scene.force_alpha(a)?;
-        }
-        Ok(scene)
+        crate::scene::load_with_alpha(&self.scene_source(spec), force_alpha)
     }
 
     /// Plans the suite (module docs, rule 2): every case with its runs, its
@@ -768,8 +764,11 @@ pub fn assign(costs: &[f64], n: usize) -> Vec<usize> {
 /// lavapipe for the GPU), for balancing shards and the GPU budget only: a
 /// linear model in the passes and the view's translucent triangles, meshes
 /// (draw calls), pixels and fragments. Its constants are read off
-/// `oit render` and `oit compare` at 256x256; it is right to within about
-/// 2x on the presets. CPU: a pass over hair's 164k triangles ~35 ms, a
+/// `oit render` and `oit compare` at 256x256. Summed over a case, it came
+/// within 2x of the measured time for every case of the default suite
+/// (spheres 84 s estimated, 44 s measured; deep 83 s, 93 s); a single run
+/// can be further off (the GPU A-buffer of `spheres`: 3.9 s estimated,
+/// 1.4 s measured). CPU: a pass over hair's 164k triangles ~35 ms, a
 /// fragment ~0.3 µs. Lavapipe, per pass: a triangle ~14 µs (`spheres`,
 /// 141k triangles: wboit 1.8 s, peel's 19 passes 40 s), a draw call ~0.4
 /// ms (`hair`, 8,000 ribbons: 4 s a pass), a fragment ~1.5 µs (`smoke`:

@@ -312,10 +312,7 @@ impl CaseJob {
 /// `report.html` where the job asks for it); `report.json` is written
 /// there.
 pub fn run_job(job: &CaseJob, dir: &Path, progress: &mut dyn FnMut(&str)) -> Result<Report> {
-    let mut scene = crate::scene::load(&job.scene_source)?;
-    if let Some(a) = job.force_alpha {
-        scene.force_alpha(a)?;
-    }
+    let mut scene = crate::scene::load_with_alpha(&job.scene_source, job.force_alpha)?;
     scene.camera = Some(crate::compare::orbit::turned(
         &scene.camera_or_framing(),
         job.view_degrees,
