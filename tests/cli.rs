@@ -4,15 +4,9 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-fn oit(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_oit"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    let text =
-        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    (out.status.success(), text)
-}
+#[path = "common/bin.rs"]
+mod bin;
+use bin::oit;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("oit-cli-{}-{name}", std::process::id()));

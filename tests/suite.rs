@@ -11,15 +11,9 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn oit(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_oit"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    let text =
-        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    (out.status.success(), text)
-}
+#[path = "common/bin.rs"]
+mod bin;
+use bin::oit;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("oit-suite-{}-{name}", std::process::id()));
