@@ -5,7 +5,7 @@
 
 use super::raster::{snap, ScreenTri};
 use crate::scene::{Light, Scene, ShadingMode};
-use crate::vertex::clip::{clip_triangle, unplaceable_error, window_xy};
+use crate::vertex::clip::{clip_triangle, unplaceable_error, window_xy, MAX_POLY};
 use crate::vertex::lighting::LightCtx;
 use crate::vertex::{tangents, Triangle, View};
 use glam::{Mat4, Vec3, Vec4};
@@ -86,24 +86,46 @@ impl<'a> Prepared<'a> {
             height,
             shading,
         };
-        let per_tri: Vec<SetupResult> = jobs
-            .par_iter()
+        // In chunks, each writing its screen triangles into one vector of
+        // its own (not a vector per triangle: the allocations cost more than
+        // the set-up), then joined in primitive order.
+        let chunks: Vec<Chunk> = jobs
+            .par_chunks(SETUP_CHUNK)
             .enumerate()
-            .map(|(prim, &(mi, ti))| ctx.setup(prim as u32, mi, ti))
+            .map(|(c, jobs)| {
+                let mut out = Chunk {
+                    tris: Vec::with_capacity(jobs.len()),
+                    subs: Vec::with_capacity(jobs.len()),
+                    counts: Vec::with_capacity(jobs.len()),
+                    unplaceable: Vec::new(),
+                };
+                for (j, &(mi, ti)) in jobs.iter().enumerate() {
+                    let prim = (c * SETUP_CHUNK + j) as u32;
+                    let before = out.subs.len();
+                    let t = ctx.setup(prim, mi, ti, &mut out.subs).unwrap_or_else(|w| {
+                        out.subs.truncate(before);
+                        out.unplaceable.push((prim, w));
+                        None
+                    });
+                    out.counts.push((out.subs.len() - before) as u32);
+                    out.tris.push(t);
+                }
+                out
+            })
             .collect();
-        let mut tris = Vec::with_capacity(per_tri.len());
-        let mut subs = Vec::new();
-        let mut sub_range = Vec::with_capacity(per_tri.len());
+        let n_subs = chunks.iter().map(|c| c.subs.len()).sum();
+        let mut tris = Vec::with_capacity(jobs.len());
+        let mut subs = Vec::with_capacity(n_subs);
+        let mut sub_range = Vec::with_capacity(jobs.len());
         let mut unplaceable = Vec::new();
-        for (prim, r) in per_tri.into_iter().enumerate() {
-            let (t, s) = r.unwrap_or_else(|w| {
-                unplaceable.push((prim as u32, w));
-                (None, Vec::new())
-            });
-            let start = subs.len() as u32;
-            subs.extend(s);
-            sub_range.push((start, subs.len() as u32));
-            tris.push(t);
+        for c in chunks {
+            for n in c.counts {
+                let start = sub_range.last().map_or(0, |&(_, end)| end);
+                sub_range.push((start, start + n));
+            }
+            subs.extend(c.subs);
+            tris.extend(c.tris);
+            unplaceable.extend(c.unplaceable);
         }
         Prepared {
             scene,
@@ -157,9 +179,17 @@ impl<'a> Prepared<'a> {
     }
 }
 
-/// A triangle after setup (`None`: nothing of it in view or culled) and
-/// its screen triangles, or the `w` that makes it unplaceable.
-type SetupResult = Result<(Option<Triangle>, Vec<SubTri>), f32>;
+/// Triangles a set-up task takes at a time.
+const SETUP_CHUNK: usize = 4096;
+
+/// What one chunk of triangles set up: per triangle its [`Triangle`] and
+/// the number of screen triangles it added to `subs`.
+struct Chunk {
+    tris: Vec<Option<Triangle>>,
+    subs: Vec<SubTri>,
+    counts: Vec<u32>,
+    unplaceable: Vec<(u32, f32)>,
+}
 
 struct SetupCtx<'s> {
     scene: &'s Scene,
@@ -173,7 +203,17 @@ struct SetupCtx<'s> {
 }
 
 impl SetupCtx<'_> {
-    fn setup(&self, prim: u32, mi: u32, ti: u32) -> SetupResult {
+    /// Sets up triangle `ti` of mesh `mi` (primitive `prim`), appending its
+    /// screen triangles to `subs`: the triangle (`None`: nothing of it in
+    /// view, or culled), or the `w` that makes it unplaceable (the caller
+    /// then drops what was appended).
+    fn setup(
+        &self,
+        prim: u32,
+        mi: u32,
+        ti: u32,
+        subs: &mut Vec<SubTri>,
+    ) -> Result<Option<Triangle>, f32> {
         let mesh = &self.scene.meshes[mi as usize];
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];
@@ -181,16 +221,16 @@ impl SetupCtx<'_> {
         let clip = pos.map(|p| self.vp * p.extend(1.0));
         let poly = clip_triangle(clip)?;
         if poly.is_empty() {
-            return Ok((None, Vec::new()));
+            return Ok(None);
         }
-        let screen: Vec<(i64, i64, f32, f32)> = poly
+        let screen: smallvec::SmallVec<[(i64, i64, f32, f32); MAX_POLY]> = poly
             .iter()
             .map(|v| {
                 let (x, y, iw) = window_xy(v.p, self.width, self.height, v.original);
                 (snap(x), snap(y), (v.p.z * iw).clamp(0.0, 1.0), iw)
             })
             .collect();
-        let mut subs = Vec::new();
+        let first = subs.len();
         let mut facing: Option<bool> = None;
         for k in 1..poly.len() - 1 {
             let vi = [0, k, k + 1];
@@ -217,10 +257,10 @@ impl SetupCtx<'_> {
             });
         }
         let Some(front) = facing else {
-            return Ok((None, Vec::new()));
+            return Ok(None);
         };
-        if subs.is_empty() {
-            return Ok((None, Vec::new()));
+        if subs.len() == first {
+            return Ok(None);
         }
         let flipped = !front;
         let sign = if flipped { -1.0 } else { 1.0 };
@@ -236,16 +276,13 @@ impl SetupCtx<'_> {
             mode: self.shading.unwrap_or(material.shading),
         }
         .light(material, mesh, idx, pos, face, sign);
-        Ok((
-            Some(Triangle {
-                mesh: mi,
-                verts: idx,
-                face,
-                flipped,
-                lighting,
-                clip,
-            }),
-            subs,
-        ))
+        Ok(Some(Triangle {
+            mesh: mi,
+            verts: idx,
+            face,
+            flipped,
+            lighting,
+            clip,
+        }))
     }
 }

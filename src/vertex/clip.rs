@@ -79,10 +79,21 @@ pub fn outside_mask(clip: &[Vec4; 3]) -> u32 {
         .fold(0, |m, k| m | (1 << k))
 }
 
-/// Clips `poly` against plane `k`. `Err` when a distance is NaN (a vertex
-/// overflowed f32), which no plane can place.
-fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -> Result<(), ()> {
-    scratch.clear();
+/// Most vertices a clipped triangle can have: each of the six planes adds
+/// at most one to a convex polygon (3 + 6).
+pub const MAX_POLY: usize = 9;
+
+/// A clipped polygon, on the stack up to [`MAX_POLY`] vertices: the
+/// vertex stage clips every triangle of a frame, and a heap allocation per
+/// triangle cost more than the clipping itself. In f32 a clipped polygon
+/// need not be exactly convex, so a plane could add more than one vertex;
+/// such a polygon spills to the heap rather than fail.
+pub type Polygon = smallvec::SmallVec<[ClipVert; MAX_POLY]>;
+
+/// Clips `poly` against plane `k` into `out`. `Err` when a distance is NaN
+/// (a vertex overflowed f32), which no plane can place.
+fn clip_polygon(poly: &Polygon, out: &mut Polygon, k: u32) -> Result<(), ()> {
+    out.clear();
     let n = poly.len();
     for i in 0..n {
         let (prev, cur) = (poly[i], poly[(i + 1) % n]);
@@ -91,7 +102,7 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -
             return Err(());
         }
         let crosses = if dp_prev >= 0.0 {
-            scratch.push(prev);
+            out.push(prev);
             dp < 0.0
         } else {
             dp >= 0.0
@@ -113,14 +124,13 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -
             } else {
                 (cur, prev, dp / denom)
             };
-            scratch.push(ClipVert {
+            out.push(ClipVert {
                 p: base.p + (other.p - base.p) * t,
                 lambda: base.lambda + (other.lambda - base.lambda) * t,
                 original: false,
             });
         }
     }
-    std::mem::swap(poly, scratch);
     Ok(())
 }
 
@@ -128,24 +138,24 @@ fn clip_polygon(poly: &mut Vec<ClipVert>, scratch: &mut Vec<ClipVert>, k: u32) -
 /// the polygon, empty when nothing of it is in view. `Err(w)` when f32
 /// cannot place it: a clipped vertex's `w` rounds to zero, a subnormal or
 /// below (`w`), or a clip coordinate overflowed (NaN).
-pub fn clip_triangle(clip: [Vec4; 3]) -> Result<Vec<ClipVert>, f32> {
-    let mut poly: Vec<ClipVert> = [Vec3::X, Vec3::Y, Vec3::Z]
-        .iter()
-        .zip(clip)
-        .map(|(&lambda, p)| ClipVert {
+pub fn clip_triangle(clip: [Vec4; 3]) -> Result<Polygon, f32> {
+    let mut poly = Polygon::new();
+    for (lambda, p) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().zip(clip) {
+        poly.push(ClipVert {
             p,
             lambda,
             original: true,
-        })
-        .collect();
-    let mut scratch = Vec::with_capacity(9);
+        });
+    }
+    let mut scratch = Polygon::new();
     let mut mask = outside_mask(&clip);
     while mask != 0 && poly.len() >= 3 {
         let k = mask.trailing_zeros();
         mask &= mask - 1;
-        if clip_polygon(&mut poly, &mut scratch, k).is_err() {
+        if clip_polygon(&poly, &mut scratch, k).is_err() {
             return Err(f32::NAN);
         }
+        std::mem::swap(&mut poly, &mut scratch);
     }
     if poly.len() < 3 {
         poly.clear();
