@@ -157,7 +157,8 @@ fn vertex_at_the_eye_with_a_tiny_near_plane() {
 /// (`clip_triangle` answers `Err(w)`, which the render turns into the
 /// error), and a window coordinate from such a `w` is clamped to
 /// `NDC_BOUND`, finite, so the snapped fixed-point vertex and the edge
-/// functions over it stay far inside i64 (the area equals its i128 value).
+/// functions over it stay far inside i64 (the area equals its i128 value,
+/// whose reciprocal the screen triangle keeps).
 #[test]
 fn the_fix_holds_without_overflow_checks() {
     use oit::cpu::raster::{snap, ScreenTri};
@@ -180,7 +181,7 @@ fn the_fix_holds_without_overflow_checks() {
     let wide = |i: usize| (sx[i] as i128, sy[i] as i128);
     let ((ax, ay), (bx, by), (cx, cy)) = (wide(0), wide(1), wide(2));
     let area = ((cx - ax) * (by - ay) - (cy - ay) * (bx - ax)).abs();
-    assert_eq!(t.area as i128, area);
+    assert_eq!(t.inv_area, 1.0 / area as f64);
 }
 
 /// A triangle whose clip-space coordinates overflow f32 (vertices at

@@ -110,7 +110,7 @@ fn tile_census(
 /// Runs the census over the whole view.
 pub fn census(prep: &Prepared) -> Census {
     let (tiles_x, tiles) = tiles::grid(prep.width, prep.height);
-    let all = 0..prep.subs.len() as u32;
+    let all = prep.subs.ids();
     let translucent = |s: &u32| prep.is_translucent(&prep.subs[*s as usize]);
     let opaque_lists = tiles::bin(
         prep,

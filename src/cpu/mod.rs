@@ -153,7 +153,7 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     };
     let (tiles_x, tiles) = tiles::grid(w, h);
     let translucent = |s: &u32| prep.is_translucent(&prep.subs[*s as usize]);
-    let all = 0..prep.subs.len() as u32;
+    let all = prep.subs.ids();
     let opaque_lists = tiles::bin(
         &prep,
         tiles_x,

@@ -29,19 +29,22 @@ pub fn snap(v: f32) -> i64 {
 }
 
 /// A screen triangle ready to rasterize: fixed-point vertices in an order
-/// where the inside of every edge is positive.
+/// where the inside of every edge is positive. Coordinates are stored in
+/// `i32` (a frame keeps a screen triangle per triangle in view, and their
+/// size is much of the vertex stage's time): the set-up's vertices lie
+/// within twice the view volume (`vertex::clip::NDC_BOUND`) of frames at
+/// most `options::MAX_DIMENSION` wide, under 2^23 in fixed point; edge
+/// functions are evaluated in `i64`.
 #[derive(Clone, Debug)]
 pub struct ScreenTri {
     /// Fixed-point x of the vertices.
-    pub x: [i64; 3],
+    pub x: [i32; 3],
     /// Fixed-point y of the vertices (y down).
-    pub y: [i64; 3],
-    /// Twice the area in fixed point squared (> 0).
-    pub area: i64,
-    /// `1 / area`, for the weights.
+    pub y: [i32; 3],
+    /// `1 / A`, A being twice the area in fixed point squared, for the weights.
     pub inv_area: f64,
     /// Edge bias: 0 for top-left edges, -1 otherwise (`E + bias >= 0` is inside).
-    pub bias: [i64; 3],
+    pub bias: [i8; 3],
     /// Inclusive pixel bounds, clamped to the viewport.
     pub x0: u32,
     /// See `x0`.
@@ -71,7 +74,8 @@ impl ScreenTri {
     /// Sets up a triangle from fixed-point vertices. Returns the triangle and
     /// the permutation applied (`order[k]` is the input vertex now at `k`), or
     /// `None` when it has zero area or covers no pixel centre of the
-    /// `width x height` viewport. `front` tells whether the input order
+    /// `width x height` viewport, or when a coordinate does not fit `i32`
+    /// (beyond 8 million pixels out: the set-up never makes one). `front` tells whether the input order
     /// was counter-clockwise in normalised device coordinates (y up).
     pub fn new(
         x: [i64; 3],
@@ -88,7 +92,7 @@ impl ScreenTri {
         let order = if front { [0, 1, 2] } else { [0, 2, 1] };
         let x = order.map(|i| x[i]);
         let y = order.map(|i| y[i]);
-        let bias: [i64; 3] = std::array::from_fn(|a| {
+        let bias: [i8; 3] = std::array::from_fn(|a| {
             let b = (a + 1) % 3;
             if is_top_left(x[b] - x[a], y[b] - y[a]) {
                 0
@@ -105,10 +109,16 @@ impl ScreenTri {
         if x0 > x1 || y0 > y1 {
             return None;
         }
+        let narrow = |v: [i64; 3]| -> Option<[i32; 3]> {
+            Some([
+                i32::try_from(v[0]).ok()?,
+                i32::try_from(v[1]).ok()?,
+                i32::try_from(v[2]).ok()?,
+            ])
+        };
         let t = ScreenTri {
-            x,
-            y,
-            area: a.abs(),
+            x: narrow(x)?,
+            y: narrow(y)?,
             inv_area: 1.0 / a.abs() as f64,
             bias,
             x0: x0 as u32,
@@ -125,7 +135,7 @@ impl ScreenTri {
     #[inline]
     pub fn edges_at(&self, px: u32, py: u32) -> [i64; 3] {
         let (cx, cy) = (px as i64 * ONE + ONE / 2, py as i64 * ONE + ONE / 2);
-        let (x, y) = (&self.x, &self.y);
+        let (x, y) = (self.x.map(i64::from), self.y.map(i64::from));
         [
             edge(x[0], y[0], x[1], y[1], cx, cy),
             edge(x[1], y[1], x[2], y[2], cx, cy),
@@ -136,7 +146,8 @@ impl ScreenTri {
     /// Whether edge values are inside under the top-left rule.
     #[inline]
     pub fn inside(&self, e: [i64; 3]) -> bool {
-        e[0] + self.bias[0] >= 0 && e[1] + self.bias[1] >= 0 && e[2] + self.bias[2] >= 0
+        let b = self.bias.map(i64::from);
+        e[0] + b[0] >= 0 && e[1] + b[1] >= 0 && e[2] + b[2] >= 0
     }
 
     /// Screen-space barycentric weights of the (reordered) vertices.
@@ -166,7 +177,7 @@ impl ScreenTri {
             return;
         }
         // Per-pixel steps of each edge function.
-        let y = &self.y;
+        let y = self.y.map(i64::from);
         let step = [
             (y[1] - y[0]) * ONE,
             (y[2] - y[1]) * ONE,

@@ -5,7 +5,7 @@
 
 use super::raster::{snap, ScreenTri};
 use crate::scene::{Light, Scene, ShadingMode};
-use crate::vertex::clip::{clip_triangle, unplaceable_error, window_xy, MAX_POLY};
+use crate::vertex::clip::{clip_triangle_into, unplaceable_error, window_xy, Polygon, MAX_POLY};
 use crate::vertex::lighting::LightCtx;
 use crate::vertex::{tangents, Triangle, View};
 use glam::{Mat4, Vec3, Vec4};
@@ -38,11 +38,13 @@ pub struct Prepared<'a> {
     pub eye: Vec3,
     /// World-to-view matrix.
     pub view: Mat4,
+    /// World-to-clip matrix.
+    pub view_proj: Mat4,
     /// Triangles by primitive id.
-    pub tris: Vec<Option<Triangle>>,
-    /// Screen triangles in primitive order.
-    pub subs: Vec<SubTri>,
-    /// For each primitive, the range of its screen triangles in `subs`.
+    pub tris: Tris,
+    /// Screen triangles in primitive order, by id.
+    pub subs: SubTris,
+    /// For each primitive, the range of its screen triangles' ids.
     pub sub_range: Vec<(u32, u32)>,
     /// Per mesh: tangents (generated when needed and missing), else `None`.
     pub tangents: Vec<Option<Vec<Vec4>>>,
@@ -57,6 +59,68 @@ pub struct Prepared<'a> {
     /// overflowed (see `SetupCtx::setup`). Renders refuse a
     /// scene with any ([`Prepared::check_placeable`]) rather than drop them.
     pub unplaceable: Vec<(u32, f32)>,
+    /// The first primitive of a set-up chunk whose screen triangles did
+    /// not fit its id range (only degenerate clipping can do that; the
+    /// render is refused).
+    pub overfull: Option<u32>,
+}
+
+/// Screen-triangle ids: chunk `c`'s `k`-th screen triangle has id
+/// `c << SUB_SHIFT | k`, so ids increase in primitive order (the sort keys'
+/// tie-break needs that) without the chunks being joined.
+pub const SUB_SHIFT: u32 = 15;
+/// Screen triangles a chunk can hold: 8 per triangle, above the 7 that
+/// clipping a triangle to six planes can make (a convex polygon of at most
+/// 9 vertices, fanned).
+const SUB_CAP: usize = 1 << SUB_SHIFT;
+
+/// Screen triangles by id ([`SUB_SHIFT`]), in the chunks that set them up.
+pub struct SubTris(Vec<Vec<SubTri>>);
+
+impl SubTris {
+    /// Every id, in primitive order.
+    pub fn ids(&self) -> impl Iterator<Item = u32> + Clone + '_ {
+        self.0.iter().enumerate().flat_map(|(c, v)| {
+            let base = (c as u32) << SUB_SHIFT;
+            (0..v.len().min(SUB_CAP) as u32).map(move |k| base | k)
+        })
+    }
+
+    /// The number of screen triangles.
+    pub fn count(&self) -> usize {
+        self.0.iter().map(Vec::len).sum()
+    }
+}
+
+impl std::ops::Index<usize> for SubTris {
+    type Output = SubTri;
+    #[inline]
+    fn index(&self, id: usize) -> &SubTri {
+        &self.0[id >> SUB_SHIFT][id & (SUB_CAP - 1)]
+    }
+}
+
+/// Set-up triangles by primitive id, in the chunks that set them up.
+pub struct Tris(Vec<Vec<Option<Triangle>>>);
+
+impl Tris {
+    /// The number of primitives.
+    pub fn len(&self) -> usize {
+        self.0.iter().map(Vec::len).sum()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(Vec::is_empty)
+    }
+}
+
+impl std::ops::Index<usize> for Tris {
+    type Output = Option<Triangle>;
+    #[inline]
+    fn index(&self, prim: usize) -> &Option<Triangle> {
+        &self.0[prim / SETUP_CHUNK][prim % SETUP_CHUNK]
+    }
 }
 
 impl<'a> Prepared<'a> {
@@ -86,9 +150,11 @@ impl<'a> Prepared<'a> {
             height,
             shading,
         };
-        // In chunks, each writing its screen triangles into one vector of
-        // its own (not a vector per triangle: the allocations cost more than
-        // the set-up), then joined in primitive order.
+        // In chunks, each writing its triangles and screen triangles into
+        // vectors of its own, which are kept as they are: a vector per
+        // triangle cost more in allocations than the set-up, and joining
+        // the chunks' vectors into one (46 MB for 141,312 triangles) took
+        // as long as setting them up.
         let chunks: Vec<Chunk> = jobs
             .par_chunks(SETUP_CHUNK)
             .enumerate()
@@ -96,9 +162,10 @@ impl<'a> Prepared<'a> {
                 let mut out = Chunk {
                     tris: Vec::with_capacity(jobs.len()),
                     subs: Vec::with_capacity(jobs.len()),
-                    counts: Vec::with_capacity(jobs.len()),
+                    ranges: Vec::with_capacity(jobs.len()),
                     unplaceable: Vec::new(),
                 };
+                let base = (c as u32).wrapping_shl(SUB_SHIFT);
                 for (j, &(mi, ti)) in jobs.iter().enumerate() {
                     let prim = (c * SETUP_CHUNK + j) as u32;
                     let before = out.subs.len();
@@ -107,30 +174,37 @@ impl<'a> Prepared<'a> {
                         out.unplaceable.push((prim, w));
                         None
                     });
-                    out.counts.push((out.subs.len() - before) as u32);
+                    // Ids past the chunk's range are not made: the chunk
+                    // is reported instead (`check_placeable`).
+                    let id = |n: usize| base + n.min(SUB_CAP) as u32;
+                    out.ranges.push((id(before), id(out.subs.len())));
                     out.tris.push(t);
                 }
                 out
             })
             .collect();
-        let n_subs = chunks.iter().map(|c| c.subs.len()).sum();
-        let mut tris = Vec::with_capacity(jobs.len());
-        let mut subs = Vec::with_capacity(n_subs);
+        let mut tris = Vec::with_capacity(chunks.len());
+        let mut subs = Vec::with_capacity(chunks.len());
         let mut sub_range = Vec::with_capacity(jobs.len());
         let mut unplaceable = Vec::new();
-        for c in chunks {
-            for n in c.counts {
-                let start = sub_range.last().map_or(0, |&(_, end)| end);
-                sub_range.push((start, start + n));
+        let mut overfull = None;
+        for (c, chunk) in chunks.into_iter().enumerate() {
+            let ids_left = c < 1 << (32 - SUB_SHIFT);
+            if (chunk.subs.len() > SUB_CAP || !ids_left) && overfull.is_none() {
+                overfull = Some((c * SETUP_CHUNK) as u32);
             }
-            subs.extend(c.subs);
-            tris.extend(c.tris);
-            unplaceable.extend(c.unplaceable);
+            sub_range.extend(chunk.ranges);
+            subs.push(chunk.subs);
+            tris.push(chunk.tris);
+            unplaceable.extend(chunk.unplaceable);
         }
+        let tris = Tris(tris);
+        let subs = SubTris(subs);
         Prepared {
             scene,
             eye: v.eye,
             view: v.view,
+            view_proj: v.view_proj,
             lights: v.lights,
             tris,
             subs,
@@ -140,6 +214,7 @@ impl<'a> Prepared<'a> {
             width,
             height,
             unplaceable,
+            overfull,
         }
     }
 
@@ -149,6 +224,23 @@ impl<'a> Prepared<'a> {
     /// there are. Renders call it before drawing, so no triangle is dropped
     /// silently.
     pub fn check_placeable(&self) -> crate::Result<()> {
+        if let Some(prim) = self.overfull {
+            return Err(crate::Error::InvalidScene {
+                location: format!("primitives {prim} to {}", prim as usize + SETUP_CHUNK - 1),
+                message: if prim as usize >= SETUP_CHUNK << (32 - SUB_SHIFT) {
+                    format!(
+                        "the CPU rasterizer numbers at most {} triangles",
+                        SETUP_CHUNK << (32 - SUB_SHIFT)
+                    )
+                } else {
+                    format!(
+                        "clipping these {SETUP_CHUNK} triangles made more than {SUB_CAP} \
+                         screen triangles, more than convex clipping can (7 each): degenerate \
+                         geometry the rasterizer cannot place"
+                    )
+                },
+            });
+        }
         let Some(&(prim, w)) = self.unplaceable.first() else {
             return Ok(());
         };
@@ -183,11 +275,11 @@ impl<'a> Prepared<'a> {
 const SETUP_CHUNK: usize = 4096;
 
 /// What one chunk of triangles set up: per triangle its [`Triangle`] and
-/// the number of screen triangles it added to `subs`.
+/// the range of ids of the screen triangles it added to `subs`.
 struct Chunk {
     tris: Vec<Option<Triangle>>,
     subs: Vec<SubTri>,
-    counts: Vec<u32>,
+    ranges: Vec<(u32, u32)>,
     unplaceable: Vec<(u32, f32)>,
 }
 
@@ -219,7 +311,8 @@ impl SetupCtx<'_> {
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
         let clip = pos.map(|p| self.vp * p.extend(1.0));
-        let poly = clip_triangle(clip)?;
+        let mut poly = Polygon::new();
+        clip_triangle_into(clip, &mut poly)?;
         if poly.is_empty() {
             return Ok(None);
         }
@@ -282,7 +375,50 @@ impl SetupCtx<'_> {
             face,
             flipped,
             lighting,
-            clip,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::presets;
+
+    /// Screen-triangle ids span several set-up chunks (spheres:count=8 has
+    /// 18,432 triangles, 5 chunks): they increase in primitive order, each
+    /// primitive's range holds exactly its own screen triangles, and
+    /// indexing finds them, so the sort keys' tie-break is as it was with
+    /// one vector.
+    #[test]
+    fn ids_increase_in_primitive_order_across_chunks() {
+        let scene = presets::build("spheres:count=8").unwrap();
+        let prep = Prepared::new(&scene, 96, 64, None);
+        prep.check_placeable().unwrap();
+        let ids: Vec<u32> = prep.subs.ids().collect();
+        assert_eq!(ids.len(), prep.subs.count());
+        assert!(
+            ids.len() > 2 * SETUP_CHUNK,
+            "{} screen triangles",
+            ids.len()
+        );
+        assert!(ids.windows(2).all(|w| w[0] < w[1]));
+        assert!(ids
+            .windows(2)
+            .all(|w| prep.subs[w[0] as usize].prim <= prep.subs[w[1] as usize].prim));
+        assert!(ids.iter().any(|&id| id >> SUB_SHIFT >= 2));
+        let mut seen = 0;
+        for (prim, &(a, b)) in prep.sub_range.iter().enumerate() {
+            for id in a..b {
+                assert_eq!(prep.subs[id as usize].prim, prim as u32);
+                assert_eq!(
+                    prep.tris[prim].as_ref().unwrap().mesh,
+                    prep.triangle(&prep.subs[id as usize]).mesh
+                );
+            }
+            seen += (b - a) as usize;
+            assert_eq!(prep.tris[prim].is_some(), b > a, "primitive {prim}");
+        }
+        assert_eq!(seen, ids.len());
+        assert_eq!(prep.tris.len(), scene.triangle_count());
     }
 }

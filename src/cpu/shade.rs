@@ -79,8 +79,12 @@ fn uv_and_color(
             .base_color_texture
             .is_some()
         {
+            // The clip-space vertices as the set-up computed them.
+            let clip = t
+                .verts
+                .map(|i| prep.view_proj * m.positions[i as usize].extend(1.0));
             uv_derivatives(
-                t.clip,
+                clip,
                 [u[a], u[b], u[c]],
                 Vec2::new(x as f32 + 0.5, y as f32 + 0.5),
                 Vec2::new(prep.width as f32, prep.height as f32),

@@ -140,6 +140,15 @@ fn clip_polygon(poly: &Polygon, out: &mut Polygon, k: u32) -> Result<(), ()> {
 /// below (`w`), or a clip coordinate overflowed (NaN).
 pub fn clip_triangle(clip: [Vec4; 3]) -> Result<Polygon, f32> {
     let mut poly = Polygon::new();
+    clip_triangle_into(clip, &mut poly)?;
+    Ok(poly)
+}
+
+/// [`clip_triangle`] into `poly` (cleared first), for the vertex stage's
+/// loop: a polygon is some 440 bytes, and moving one out per triangle
+/// cost more than clipping.
+pub fn clip_triangle_into(clip: [Vec4; 3], poly: &mut Polygon) -> Result<(), f32> {
+    poly.clear();
     for (lambda, p) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().zip(clip) {
         poly.push(ClipVert {
             p,
@@ -147,19 +156,33 @@ pub fn clip_triangle(clip: [Vec4; 3]) -> Result<Polygon, f32> {
             original: true,
         });
     }
-    let mut scratch = Polygon::new();
     let mut mask = outside_mask(&clip);
-    while mask != 0 && poly.len() >= 3 {
-        let k = mask.trailing_zeros();
-        mask &= mask - 1;
-        if clip_polygon(&poly, &mut scratch, k).is_err() {
-            return Err(f32::NAN);
+    if mask != 0 {
+        // Ping-pong between `poly` and `scratch`, copying back at the end
+        // when the result lies in `scratch`.
+        let mut scratch = Polygon::new();
+        let mut in_poly = true;
+        while mask != 0 && (if in_poly { poly.len() } else { scratch.len() }) >= 3 {
+            let k = mask.trailing_zeros();
+            mask &= mask - 1;
+            let clipped = if in_poly {
+                clip_polygon(poly, &mut scratch, k)
+            } else {
+                clip_polygon(&scratch, poly, k)
+            };
+            if clipped.is_err() {
+                return Err(f32::NAN);
+            }
+            in_poly = !in_poly;
         }
-        std::mem::swap(&mut poly, &mut scratch);
+        if !in_poly {
+            poly.clear();
+            poly.extend_from_slice(&scratch);
+        }
     }
     if poly.len() < 3 {
         poly.clear();
-        return Ok(poly);
+        return Ok(());
     }
     // Clipping bounds `|x|, |y| <= w` and `w >= znear` exactly, but not in
     // f32: a vertex interpolated onto the near plane can round to a
@@ -177,7 +200,7 @@ pub fn clip_triangle(clip: [Vec4; 3]) -> Result<Polygon, f32> {
     {
         return Err(v.p.w);
     }
-    Ok(poly)
+    Ok(())
 }
 
 /// The error for a scene whose triangle `tri` of mesh `mesh` (primitive

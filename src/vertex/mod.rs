@@ -14,7 +14,7 @@ pub mod lighting;
 pub mod tangents;
 
 use crate::scene::{Light, Scene};
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3};
 pub use lighting::Lighting;
 
 /// The view of a scene for one frame size: camera and lights.
@@ -62,7 +62,4 @@ pub struct Triangle {
     pub flipped: bool,
     /// Lighting of this triangle.
     pub lighting: Lighting,
-    /// Clip-space vertices (before clipping), for the texture coordinate's
-    /// screen derivatives (`shading::interpolate::uv_derivatives`).
-    pub clip: [Vec4; 3],
 }
