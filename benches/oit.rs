@@ -44,8 +44,8 @@ fn fragment_stage(c: &mut Criterion) {
     // Sample (screen triangle, pixel) pairs across the frame.
     let samples: Vec<(usize, u32, u32)> = prep
         .subs
-        .iter()
-        .enumerate()
+        .ids()
+        .map(|id| (id as usize, &prep.subs[id as usize]))
         .filter_map(|(i, s)| {
             let mut hit = None;
             s.tri

@@ -113,6 +113,11 @@ impl Tris {
     pub fn is_empty(&self) -> bool {
         self.0.iter().all(Vec::is_empty)
     }
+
+    /// Every primitive's triangle, in primitive order.
+    pub fn iter(&self) -> impl Iterator<Item = &Option<Triangle>> + '_ {
+        self.0.iter().flatten()
+    }
 }
 
 impl std::ops::Index<usize> for Tris {
