@@ -50,12 +50,12 @@ pub struct Stages {
 /// The CPU A-buffer's translucent work per tile, thread time, ms.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct AbufferStages {
-    /// First rasterization pass: counting fragments per pixel (and the
-    /// prefix sum).
-    pub count_ms: f64,
-    /// Second rasterization pass: writing each fragment's key into place
-    /// (with the allocation of the keys).
-    pub fill_ms: f64,
+    /// The rasterization pass: each fragment in front of the opaque
+    /// surface, its depth and key, into the worker's scratch.
+    pub raster_ms: f64,
+    /// Placing the keys per pixel (counting sort: counts, prefix sum,
+    /// scatter).
+    pub place_ms: f64,
     /// Sorting every pixel's keys.
     pub sort_ms: f64,
     /// Shading each fragment and compositing front to back.
@@ -65,8 +65,8 @@ pub struct AbufferStages {
 impl AbufferStages {
     /// Adds `other` to `self`.
     pub fn add(&mut self, other: &AbufferStages) {
-        self.count_ms += other.count_ms;
-        self.fill_ms += other.fill_ms;
+        self.raster_ms += other.raster_ms;
+        self.place_ms += other.place_ms;
         self.sort_ms += other.sort_ms;
         self.shade_ms += other.shade_ms;
     }

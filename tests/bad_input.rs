@@ -155,3 +155,38 @@ fn mip_levels_of_the_wrong_size() {
     let e = err(&s, &opts(Strategy::ABuffer, 8, 8));
     assert!(e.contains("mip level 2"), "{e}");
 }
+
+/// A tile whose A-buffer would exceed its share of the budget fails with
+/// an error naming the tile and the fragments it holds, rather than
+/// allocating or dropping fragments: `deep` stacks 4,096 layers over an
+/// 8x8 frame (one tile, 262,144 fragments, 2 MB of keys), and a budget of
+/// 1 MB per worker is below that but above the frame's own buffers.
+#[test]
+fn a_tile_over_its_budget_is_an_error_naming_it() {
+    let s = oit::scene::presets::build("deep").unwrap();
+    let threads = 2;
+    let o = RenderOptions {
+        max_memory: threads << 20,
+        threads: Some(threads as usize),
+        ..opts(Strategy::ABuffer, 8, 8)
+    };
+    match render(&s, &o) {
+        Err(Error::OutOfMemory {
+            what,
+            needed,
+            budget,
+        }) => {
+            assert!(what.contains("A-buffer tile at (0, 0)"), "{what}");
+            assert!(what.contains("262144 fragments"), "{what}");
+            assert_eq!(budget, 1 << 20);
+            assert_eq!(needed, 262_144 * 8 + 65 * 4, "keys and offsets");
+        }
+        r => panic!("expected OutOfMemory, got {:?}", r.map(|f| f.stats)),
+    }
+    // With the budget doubled it renders, every fragment kept.
+    let o = RenderOptions {
+        max_memory: 8 << 20,
+        ..o
+    };
+    assert_eq!(render(&s, &o).unwrap().stats.fragments, 262_144);
+}

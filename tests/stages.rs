@@ -27,15 +27,15 @@ fn cpu_frames_say_where_their_time_went() {
         s.opaque_ms,
         s.translucent_ms,
         s.gather_ms,
-        a.count_ms,
-        a.fill_ms,
+        a.raster_ms,
+        a.place_ms,
         a.sort_ms,
         a.shade_ms,
     ];
     assert!(all.iter().all(|v| v.is_finite() && *v >= 0.0), "{s:?}");
     // Nested intervals of one thread per tile: the parts cannot exceed the
     // whole (a part counted twice, or timed outside the tile, would).
-    let parts = a.count_ms + a.fill_ms + a.sort_ms + a.shade_ms;
+    let parts = a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms;
     assert!(parts <= s.translucent_ms, "{parts} > {}", s.translucent_ms);
     // The serial stages and the tile loop happen within the frame's wall time.
     assert!(
@@ -44,7 +44,7 @@ fn cpu_frames_say_where_their_time_went() {
         f.timing
     );
     // Something was rasterized and shaded.
-    assert!(a.shade_ms > 0.0 && a.count_ms > 0.0 && f.stats.fragments > 0);
+    assert!(a.shade_ms > 0.0 && a.raster_ms > 0.0 && f.stats.fragments > 0);
 
     // Other strategies time their tile work as a whole.
     let w = oit::render(
@@ -76,8 +76,8 @@ fn throughput_prints_the_breakdown() {
     for stage in [
         "vertex stage",
         "binning",
-        "count pass",
-        "fill pass",
+        "raster pass",
+        "place keys",
         "sort",
         "shade+comp.",
         "ns of thread time per translucent fragment",

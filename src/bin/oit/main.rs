@@ -401,14 +401,14 @@ fn run(cli: Cli) -> Result<()> {
                 pct(s.opaque_ms, thread)
             );
             println!(
-                "    count pass  {:>9.2} ms  {:>5.1}%",
-                a.count_ms,
-                pct(a.count_ms, thread)
+                "    raster pass {:>9.2} ms  {:>5.1}%",
+                a.raster_ms,
+                pct(a.raster_ms, thread)
             );
             println!(
-                "    fill pass   {:>9.2} ms  {:>5.1}%",
-                a.fill_ms,
-                pct(a.fill_ms, thread)
+                "    place keys  {:>9.2} ms  {:>5.1}%",
+                a.place_ms,
+                pct(a.place_ms, thread)
             );
             println!(
                 "    sort        {:>9.2} ms  {:>5.1}%",
