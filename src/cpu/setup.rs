@@ -5,6 +5,7 @@
 
 use super::raster::{snap, ScreenTri};
 use crate::scene::{Light, Scene, ShadingMode};
+use crate::shading::illumination::{prepare_lights, PreparedLight};
 use crate::vertex::clip::{clip_triangle_into, unplaceable_error, window_xy, Polygon, MAX_POLY};
 use crate::vertex::lighting::LightCtx;
 use crate::vertex::{tangents, Triangle, View};
@@ -34,6 +35,8 @@ pub struct Prepared<'a> {
     pub scene: &'a Scene,
     /// Lights in use (the scene's or the defaults).
     pub lights: Vec<Light>,
+    /// The same, prepared for per-fragment lighting.
+    pub prepared_lights: Vec<PreparedLight>,
     /// Eye position.
     pub eye: Vec3,
     /// World-to-view matrix.
@@ -210,6 +213,7 @@ impl<'a> Prepared<'a> {
             eye: v.eye,
             view: v.view,
             view_proj: v.view_proj,
+            prepared_lights: prepare_lights(&v.lights),
             lights: v.lights,
             tris,
             subs,

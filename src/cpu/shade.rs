@@ -9,8 +9,8 @@ use crate::shading::interpolate::{
 };
 use crate::shading::opacity::OpacityModel;
 use crate::shading::{
-    illumination::illuminate, make_fragment, path_factor, surface_albedo, surface_radiance,
-    Reflectance,
+    illumination::illuminate_prepared, make_fragment, path_factor, surface_albedo,
+    surface_radiance, Reflectance,
 };
 use glam::{Vec2, Vec3, Vec4};
 
@@ -148,15 +148,29 @@ pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams)
                 t.face,
             );
             normal = n;
-            let (tan, bit) = match &prep.tangents[t.mesh as usize] {
-                Some(tg) => {
-                    let tv = lerp3(w.persp, tg[a], tg[b], tg[c]);
-                    tangent_frame(n, tv.truncate(), tv.w)
+            // Only the anisotropic model reads the tangent frame; the
+            // others get zeros and give the same value as with a frame.
+            let (tan, bit) = if !mat.illumination.is_anisotropic() {
+                (Vec3::ZERO, Vec3::ZERO)
+            } else {
+                match &prep.tangents[t.mesh as usize] {
+                    Some(tg) => {
+                        let tv = lerp3(w.persp, tg[a], tg[b], tg[c]);
+                        tangent_frame(n, tv.truncate(), tv.w)
+                    }
+                    None => tangent_frame(n, orthonormal_tangent(n), 1.0),
                 }
-                None => tangent_frame(n, orthonormal_tangent(n), 1.0),
             };
             let v = (prep.eye - pos).try_normalize().unwrap_or(n);
-            illuminate(&mat.illumination, &prep.lights, pos, n, tan, bit, v)
+            illuminate_prepared(
+                &mat.illumination,
+                &prep.prepared_lights,
+                pos,
+                n,
+                tan,
+                bit,
+                v,
+            )
         }
     };
     let radiance = surface_radiance(mat, albedo.truncate(), &refl);

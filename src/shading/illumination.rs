@@ -177,6 +177,64 @@ pub fn ambient_weight(model: &Illumination) -> f32 {
     }
 }
 
+/// A light as the sum over lights reads it, with what is constant over a
+/// frame worked out once ([`prepare_lights`]): a directional light's unit
+/// vector towards it (normalised once per frame instead of once per
+/// fragment and light; the same value either way).
+#[derive(Clone, Copy, Debug)]
+pub enum PreparedLight {
+    /// Unit vector towards the light, and the irradiance.
+    Directional {
+        /// `normalize(-direction)`.
+        l: Vec3,
+        /// Irradiance.
+        irradiance: Vec3,
+    },
+    /// A point light, as in [`Light::Point`].
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Intensity.
+        intensity: Vec3,
+    },
+    /// Ambient radiance, as in [`Light::Ambient`].
+    Ambient {
+        /// Radiance.
+        radiance: Vec3,
+    },
+    /// A directional light without a direction (zero or not finite): it
+    /// lights nothing.
+    Dark,
+}
+
+impl From<&Light> for PreparedLight {
+    #[inline]
+    fn from(light: &Light) -> PreparedLight {
+        match *light {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => match (-direction).try_normalize() {
+                Some(l) => PreparedLight::Directional { l, irradiance },
+                None => PreparedLight::Dark,
+            },
+            Light::Point {
+                position,
+                intensity,
+            } => PreparedLight::Point {
+                position,
+                intensity,
+            },
+            Light::Ambient { radiance } => PreparedLight::Ambient { radiance },
+        }
+    }
+}
+
+/// The lights of a frame, prepared for [`illuminate_prepared`].
+pub fn prepare_lights(lights: &[Light]) -> Vec<PreparedLight> {
+    lights.iter().map(PreparedLight::from).collect()
+}
+
 /// Outgoing radiance towards `v` at `pos` summed over `lights`, as a
 /// [`Reflectance`] (BRDF times irradiance times `n.l`, plus ambient).
 pub fn illuminate(
@@ -188,17 +246,48 @@ pub fn illuminate(
     b: Vec3,
     v: Vec3,
 ) -> Reflectance {
+    sum_lights(
+        model,
+        lights.iter().map(PreparedLight::from),
+        pos,
+        n,
+        t,
+        b,
+        v,
+    )
+}
+
+/// [`illuminate`] over prepared lights: the same arithmetic, without the
+/// per-fragment normalisation of directional lights (the CPU's Phong path).
+#[inline]
+pub fn illuminate_prepared(
+    model: &Illumination,
+    lights: &[PreparedLight],
+    pos: Vec3,
+    n: Vec3,
+    t: Vec3,
+    b: Vec3,
+    v: Vec3,
+) -> Reflectance {
+    sum_lights(model, lights.iter().copied(), pos, n, t, b, v)
+}
+
+#[inline]
+fn sum_lights(
+    model: &Illumination,
+    lights: impl Iterator<Item = PreparedLight>,
+    pos: Vec3,
+    n: Vec3,
+    t: Vec3,
+    b: Vec3,
+    v: Vec3,
+) -> Reflectance {
     let mut out = Reflectance::default();
     for light in lights {
-        let (l, e) = match *light {
-            Light::Directional {
-                direction,
-                irradiance,
-            } => match (-direction).try_normalize() {
-                Some(l) => (l, irradiance),
-                None => continue,
-            },
-            Light::Point {
+        let (l, e) = match light {
+            PreparedLight::Directional { l, irradiance } => (l, irradiance),
+            PreparedLight::Dark => continue,
+            PreparedLight::Point {
                 position,
                 intensity,
             } => {
@@ -210,7 +299,7 @@ pub fn illuminate(
                     None => continue,
                 }
             }
-            Light::Ambient { radiance } => {
+            PreparedLight::Ambient { radiance } => {
                 out.diffuse += radiance * ambient_weight(model);
                 continue;
             }
