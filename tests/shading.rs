@@ -302,3 +302,79 @@ fn cook_torrance_at_a_grazing_angle_has_its_geometric_term() {
     }
     assert!((r.diffuse.x as f64 - kd / std::f64::consts::PI).abs() < 1e-7);
 }
+
+/// The CPU fragment stage's fast path (`shade`: a colour constant over the
+/// triangle needs only the depth) against the reference path that does
+/// every interpolation (`shade_reference`), bit for bit, on every fragment
+/// of scenes with unlit, flat, Gouraud and Phong surfaces, textures, a
+/// mask, vertex colours, both opacity models and the grazing factor on and
+/// off. Equality is exact because the fast path calls the same functions
+/// with the inputs the full path would give them.
+#[test]
+fn the_fast_path_matches_the_reference_bit_for_bit() {
+    use oit::cpu::setup::Prepared;
+    use oit::cpu::shade::{shade, shade_reference, ShadeParams};
+    use oit::shading::opacity::OpacityModel;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/");
+    let mut scenes: Vec<(String, Scene)> =
+        ["stack", "shading:segments=8", "spheres:count=2", "cyclic"]
+            .iter()
+            .map(|n| (n.to_string(), oit::scene::presets::build(n).unwrap()))
+            .collect();
+    for f in ["AlphaBlendModeTest.glb", "Duck.glb"] {
+        let path = format!("{dir}{f}");
+        scenes.push((
+            f.into(),
+            oit::scene::load_with_alpha(&path, Some(0.5)).unwrap(),
+        ));
+    }
+    // Vertex colours on one preset, so that the fast path must step aside.
+    let mut coloured = oit::scene::presets::build("stack").unwrap();
+    for m in &mut coloured.meshes {
+        m.colors = Some(vec![
+            glam::Vec4::new(0.5, 1.0, 0.25, 0.8);
+            m.positions.len()
+        ]);
+    }
+    scenes.push(("stack with vertex colours".into(), coloured));
+    let mut compared = 0u64;
+    for (name, scene) in &scenes {
+        for shading in [
+            None,
+            Some(ShadingMode::Flat),
+            Some(ShadingMode::Gouraud),
+            Some(ShadingMode::Phong),
+        ] {
+            let prep = Prepared::new(scene, 64, 48, shading);
+            for opacity in OpacityModel::ALL {
+                for grazing in [false, true] {
+                    let params = ShadeParams { opacity, grazing };
+                    for id in prep.subs.ids() {
+                        let sub = &prep.subs[id as usize];
+                        sub.tri.raster(0, 0, 63, 47, |x, y, _| {
+                            let (a, b) = (
+                                shade(&prep, sub, x, y, params),
+                                shade_reference(&prep, sub, x, y, params),
+                            );
+                            let bits = |f: &oit::Fragment| {
+                                (
+                                    f.color.map(f32::to_bits),
+                                    f.opacity.map(f32::to_bits),
+                                    f.depth.to_bits(),
+                                    f.prim,
+                                )
+                            };
+                            assert_eq!(
+                                bits(&a),
+                                bits(&b),
+                                "{name} {shading:?} {params:?} at ({x}, {y})"
+                            );
+                            compared += 1;
+                        });
+                    }
+                }
+            }
+        }
+    }
+    assert!(compared > 100_000, "{compared} fragments compared");
+}

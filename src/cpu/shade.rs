@@ -112,10 +112,58 @@ pub fn alpha_at(prep: &Prepared, sub: &SubTri, x: u32, y: u32) -> f32 {
 
 /// The fragment of `sub` at pixel (x, y).
 pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams) -> Fragment {
-    let w = weights(sub, x, y);
     let t = prep.triangle(sub);
     let mesh = &prep.scene.meshes[t.mesh as usize];
     let mat = &prep.scene.materials[mesh.material];
+    // A surface whose colour does not vary over the triangle (unlit or
+    // flat-lit, no texture, no vertex colours, no grazing factor) needs
+    // only its depth at the pixel: the same calls as below with the
+    // inputs they would get (albedo `base_color * 1`, path factor 1), so
+    // the same fragment, without the barycentric and attribute work.
+    let constant = matches!(t.lighting, Lighting::None | Lighting::Flat(_))
+        && !params.grazing
+        && mat.base_color_texture.is_none()
+        && mesh.colors.is_none();
+    if constant {
+        let albedo = surface_albedo(
+            mat,
+            &prep.scene.textures,
+            Vec2::ZERO,
+            UvDerivatives::default(),
+            Vec4::ONE,
+        );
+        let refl = match &t.lighting {
+            Lighting::Flat(r) => *r,
+            _ => Reflectance::default(),
+        };
+        let radiance = surface_radiance(mat, albedo.truncate(), &refl);
+        return make_fragment(
+            mat,
+            params.opacity,
+            radiance,
+            albedo.w.clamp(0.0, 1.0),
+            1.0,
+            depth_at(sub, sub.tri.edges_at(x, y)),
+            sub.prim,
+        );
+    }
+    shade_reference(prep, sub, x, y, params)
+}
+
+/// The fragment of `sub` at pixel (x, y) through the whole fragment
+/// stage, every interpolation done: the oracle [`shade`]'s fast paths are
+/// tested against (bit for bit, `tests/shading.rs`).
+pub fn shade_reference(
+    prep: &Prepared,
+    sub: &SubTri,
+    x: u32,
+    y: u32,
+    params: ShadeParams,
+) -> Fragment {
+    let t = prep.triangle(sub);
+    let mesh = &prep.scene.meshes[t.mesh as usize];
+    let mat = &prep.scene.materials[mesh.material];
+    let w = weights(sub, x, y);
     let (uv, duv, col) = uv_and_color(prep, sub, w.persp, x, y);
     let albedo = surface_albedo(mat, &prep.scene.textures, uv, duv, col);
     let [a, b, c] = t.verts.map(|i| i as usize);
