@@ -5,11 +5,11 @@ alike), median of --repeat after a warm-up. Prints a line per case as it
 finishes and a table at the end; --json writes every time.
 
     scripts/side_by_side.py OLD_OIT NEW_OIT [--repeat 5] \
-        --case spheres:1024x1024:abuffer --case stack:1024x1024:peel ...
+        --case spheres@1024x1024@abuffer --case stack@1024x1024@mlab:4 ...
 
-A case is SCENE:WxH:STRATEGY (SCENE: a preset spec or a glTF path; a spec
-with its own colons, e.g. spheres:count=512, takes the last two fields as
-size and strategy). Times are oit's own printed render time ("in X ms"),
+A case is SCENE@WxH@STRATEGY (SCENE: a preset spec or a glTF path; specs
+and strategies have colons of their own). A case the old binary cannot
+run (a strategy it does not have) is reported and skipped. Times are oit's own printed render time ("in X ms"),
 plus the process's wall time and peak resident size (/usr/bin/time).
 """
 import argparse, json, re, statistics, subprocess, sys, tempfile, os
@@ -20,7 +20,7 @@ def run(oit, scene, size, strategy, out):
     p = subprocess.run(cmd, capture_output=True, text=True)
     text = p.stdout + p.stderr
     if p.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{text[-800:]}")
+        raise RuntimeError(text.strip().splitlines()[0][:200] if text.strip() else f"exit {p.returncode}")
     ms = float(re.search(r" in ([0-9.]+) ms", text).group(1))
     rss = int(re.search(r"RSS_KB (\d+)", text).group(1))
     return ms, rss
@@ -35,16 +35,19 @@ def main():
     rows = []
     tmp = tempfile.mkdtemp(prefix="sbs-")
     for case in a.case:
-        parts = case.split(":")
-        scene, size, strategy = ":".join(parts[:-2]), parts[-2], parts[-1]
+        scene, size, strategy = case.split("@")
         times = {"old": [], "new": []}
         rss = {"old": 0, "new": 0}
-        for i in range(a.repeat + 1):
-            for label, oit in (("old", a.old), ("new", a.new)):
-                ms, kb = run(oit, scene, size, strategy, os.path.join(tmp, f"{label}.exr"))
-                if i:
-                    times[label].append(ms)
-                rss[label] = max(rss[label], kb)
+        try:
+            for i in range(a.repeat + 1):
+                for label, oit in (("old", a.old), ("new", a.new)):
+                    ms, kb = run(oit, scene, size, strategy, os.path.join(tmp, f"{label}.exr"))
+                    if i:
+                        times[label].append(ms)
+                    rss[label] = max(rss[label], kb)
+        except RuntimeError as e:
+            print(f"{case:45s} skipped: {e}", flush=True)
+            continue
         o, n = statistics.median(times["old"]), statistics.median(times["new"])
         row = {"case": case, "old_ms": o, "new_ms": n, "speedup": o / n, "old_rss_mb": rss["old"] / 1024,
                "new_rss_mb": rss["new"] / 1024, "old_all": times["old"], "new_all": times["new"]}
