@@ -89,3 +89,71 @@ fn every_cpu_strategy_reports_what_it_did() {
         assert_eq!(s.peak_bytes, strategy.cpu_bytes(&demand), "{name}: storage");
     }
 }
+
+/// The bounded strategies shade each fragment at its own pixel: on a lit
+/// scene (two Phong spheres, normals and highlights varying across every
+/// pixel) whose depth complexity (4) fits their bound of 8 they agree
+/// with the A-buffer. A driver that shaded a fragment at a neighbour's
+/// position would differ by far more than the tolerance, which covers
+/// the order of compositing (dual peeling joins a front and a back
+/// accumulation, a few f32 roundings: measured 3.0e-8).
+#[test]
+fn bounded_strategies_shade_at_their_own_pixel() {
+    let scene = oit::scene::presets::build("spheres:count=2").unwrap();
+    let at = |name: &str| {
+        let o = oit::RenderOptions {
+            backend: Backend::Cpu,
+            ..opts(name.parse().unwrap(), W, H)
+        };
+        render(&scene, &o).unwrap()
+    };
+    let reference = at("abuffer");
+    assert!(
+        reference.stats.layers <= 8 && reference.stats.layers >= 3,
+        "{:?}",
+        reference.stats
+    );
+    for name in ["dualpeel", "fixed:8", "mlab:8", "hybrid:8", "peel"] {
+        let f = at(name);
+        assert_eq!(f.stats.overflow + f.stats.left_out, 0, "{name}");
+        let d = max_diff(&f, &reference);
+        eprintln!("{name}: {d:e}");
+        assert!(d <= 1e-6, "{name}: max difference {d}");
+    }
+}
+
+/// Hybrid's tail of fragments without opacity (alpha 0 surfaces behind
+/// the kept layer) adds nothing: not NaN from dividing its colour by its
+/// zero opacity. The answer is the A-buffer's, to the rounding of the
+/// tail's blend (which multiplies by exactly 1 and adds exactly 0).
+#[test]
+fn a_tail_without_opacity_adds_nothing() {
+    let mut scene = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    push_quad(&mut scene, -2.0, 4.0, unlit(Vec3::new(0.9, 0.3, 0.1), 0.5));
+    for k in 1..4 {
+        let z = -2.0 - k as f32;
+        push_quad(
+            &mut scene,
+            z,
+            -z * 2.0,
+            unlit(Vec3::new(0.2, 0.8, 0.4), 0.0),
+        );
+    }
+    let at = |name: &str| {
+        let o = oit::RenderOptions {
+            backend: Backend::Cpu,
+            ..opts(name.parse().unwrap(), W, H)
+        };
+        render(&scene, &o).unwrap()
+    };
+    let (h, a) = (at("hybrid:1"), at("abuffer"));
+    assert_eq!(
+        h.stats.overflow,
+        3 * u64::from(W * H),
+        "the tail took three layers a pixel"
+    );
+    assert_eq!(max_diff(&h, &a), 0.0);
+}

@@ -145,6 +145,33 @@ mod tests {
         (resolve(&layers[..len]), merges)
     }
 
+    /// A full list takes a fragment in front of its layers: the layers
+    /// behind shift back one place and the two farthest merge (the new
+    /// one is never written over a kept layer).
+    #[test]
+    fn insertion_into_a_full_list_shifts_then_merges_the_farthest() {
+        let l = |d: f32, prim: u32| {
+            let f = frag(d, prim, [d, 1.0 - d, 0.5], [0.3, 0.4, 0.5]);
+            Layer::of(f.key(), &f)
+        };
+        let (near, mid, far) = (l(0.1, 0), l(0.5, 1), l(0.9, 2));
+        let mut layers = vec![Layer::EMPTY; 2];
+        let mut len = 0;
+        assert!(!insert(&mut layers, &mut len, far));
+        assert!(!insert(&mut layers, &mut len, mid));
+        assert_eq!((len, layers[0], layers[1]), (2, mid, far));
+        assert!(insert(&mut layers, &mut len, near));
+        assert_eq!(len, 2);
+        assert_eq!(layers[0], near);
+        assert_eq!(layers[1], merge(mid, far));
+        // Behind every layer: merged into the farthest.
+        let mut layers = vec![mid, far];
+        let mut len = 2;
+        let back = l(0.95, 3);
+        assert!(insert(&mut layers, &mut len, back));
+        assert_eq!((layers[0], layers[1]), (mid, merge(far, back)));
+    }
+
     #[test]
     fn within_k_layers_it_is_the_abuffer_bit_for_bit() {
         let frags = [
