@@ -378,3 +378,51 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
     }
     assert!(compared > 100_000, "{compared} fragments compared");
 }
+
+/// The CPU A-buffer, with its per-tile memo of constant colours and its
+/// keys numbered by list position, equals the A-buffer's definition
+/// computed here from the reference fragment stage: every fragment of
+/// every screen triangle (`shade_reference`), sorted by (depth, primitive)
+/// per pixel, composited front to back over the background. Bit for bit,
+/// on scenes without opaque geometry: unlit layers, coplanar ties, lit
+/// Phong spheres (the memo does not apply), a cycle.
+#[test]
+fn the_abuffer_is_its_definition_over_the_reference_fragments() {
+    use oit::composite::{abuffer::resolve_fragments, finish};
+    use oit::cpu::setup::Prepared;
+    use oit::cpu::shade::{shade_reference, ShadeParams};
+    let (w, h) = (72u32, 40u32);
+    for name in ["stack", "coplanar", "spheres:count=2", "cyclic"] {
+        let scene = oit::scene::presets::build(name).unwrap();
+        let o = RenderOptions {
+            backend: oit::Backend::Cpu,
+            ..opts(Strategy::ABuffer, w, h)
+        };
+        let frame = render(&scene, &o).unwrap();
+        let prep = Prepared::new(&scene, w, h, None);
+        let params = ShadeParams {
+            opacity: o.opacity,
+            grazing: o.grazing,
+        };
+        let mut per_pixel = vec![Vec::new(); (w * h) as usize];
+        for id in prep.subs.ids() {
+            let sub = &prep.subs[id as usize];
+            assert!(
+                prep.is_translucent(sub),
+                "{name}: the definition here has no opaque pass"
+            );
+            sub.tri.raster(0, 0, w - 1, h - 1, |x, y, _| {
+                per_pixel[(y * w + x) as usize].push(shade_reference(&prep, sub, x, y, params));
+            });
+        }
+        let mut differ = 0;
+        for (i, frags) in per_pixel.iter_mut().enumerate() {
+            let want = finish(resolve_fragments(frags), o.background);
+            if want.map(f32::to_bits) != frame.pixels[i].map(f32::to_bits) {
+                differ += 1;
+            }
+        }
+        assert_eq!(differ, 0, "{name}: pixels differing from the definition");
+        assert!(frame.stats.fragments > 200, "{name}: {:?}", frame.stats);
+    }
+}

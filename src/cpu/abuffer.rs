@@ -15,11 +15,12 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{shade, ShadeParams};
+use super::shade::{constant_colour, shade, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve_sorted, finish};
 use crate::error::{Error, Result};
+use crate::fragment::Fragment;
 use crate::frame::AbufferStages;
 use crate::strategy::{Demand, Strategy};
 use std::time::Instant;
@@ -36,6 +37,9 @@ struct Scratch {
     offsets: Vec<u32>,
     /// The keys placed per pixel.
     keys: Vec<u64>,
+    /// Per screen triangle of the tile's list, its colour and opacity
+    /// where they are constant over it (`shade::constant_colour`).
+    constant: Vec<Option<([f32; 3], [f32; 3])>>,
 }
 
 thread_local! {
@@ -84,6 +88,7 @@ fn resolve_tile(
         key,
         offsets,
         keys,
+        constant,
     } = scratch;
     let t = Instant::now();
     pixel.clear();
@@ -100,10 +105,17 @@ fn resolve_tile(
     // The budget is checked as the scratch grows: a tile never holds more
     // than its share, and never drops a fragment to fit (it fails).
     let mut over = false;
-    opaque.for_each_in_front(prep, tile, list, |i, _, _, _, k| {
+    // Keys carry the screen triangle's position in the tile's list, not its
+    // id: the list is in id order, so the order of keys is the same, and
+    // the position indexes what the tile knows of each triangle.
+    debug_assert!(
+        list.windows(2).all(|w| w[0] < w[1]),
+        "the A-buffer's list is in id order"
+    );
+    opaque.for_each_in_front_at(prep, tile, list, |j, i, _, _, _, k| {
         if !over {
             pixel.push(i as u16);
-            key.push(k);
+            key.push(k & !0xffff_ffff | j as u64);
             over = key.len() % 4096 == 0 && need(key.len()) > budget;
         }
     });
@@ -155,6 +167,13 @@ fn resolve_tile(
     }
     stages.sort_ms = ms(t);
     let t = Instant::now();
+    // A triangle whose colour is constant is shaded once per tile, not
+    // once per fragment (the same values: `shade` takes the same path).
+    constant.clear();
+    constant.extend(
+        list.iter()
+            .map(|&s| constant_colour(prep, &prep.subs[s as usize], params)),
+    );
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (x, y) = (
@@ -163,7 +182,17 @@ fn resolve_tile(
         );
         let slice = &keys[offsets[i] as usize..offsets[i + 1] as usize];
         let acc = resolve_sorted(slice, |k| {
-            shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params)
+            let j = (k & 0xffff_ffff) as usize;
+            let sub = &prep.subs[list[j] as usize];
+            match constant[j] {
+                Some((color, opacity)) => Fragment {
+                    color,
+                    opacity,
+                    depth: f32::from_bits((k >> 32) as u32),
+                    prim: sub.prim,
+                },
+                None => shade(prep, sub, x, y, params),
+            }
         });
         pixels.push(finish(acc, opaque.base[i]));
     }

@@ -32,14 +32,27 @@ impl OpaqueTile {
         list: &[u32],
         mut f: impl FnMut(usize, u32, u32, &'p SubTri, u64),
     ) {
-        for &s in list {
+        self.for_each_in_front_at(prep, tile, list, |_, i, x, y, sub, k| f(i, x, y, sub, k));
+    }
+
+    /// [`for_each_in_front`](Self::for_each_in_front), also giving each
+    /// fragment's screen triangle's position `j` in `list`.
+    #[inline]
+    pub fn for_each_in_front_at<'p>(
+        &self,
+        prep: &'p Prepared,
+        tile: &Tile,
+        list: &[u32],
+        mut f: impl FnMut(usize, usize, u32, u32, &'p SubTri, u64),
+    ) {
+        for (j, &s) in list.iter().enumerate() {
             let sub = &prep.subs[s as usize];
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);
                     let k = sort_key(depth_at(sub, e), s);
                     if k < self.keys[i] {
-                        f(i, x, y, sub, k);
+                        f(j, i, x, y, sub, k);
                     }
                 });
         }

@@ -110,42 +110,61 @@ pub fn alpha_at(prep: &Prepared, sub: &SubTri, x: u32, y: u32) -> f32 {
     surface_albedo(mat, &prep.scene.textures, uv, duv, col).w
 }
 
-/// The fragment of `sub` at pixel (x, y).
-pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams) -> Fragment {
+/// The premultiplied colour and opacity of every fragment of `sub`, where
+/// they do not vary over it (unlit or flat-lit, no texture, no vertex
+/// colours, no grazing factor): the same calls as [`shade_reference`]
+/// makes, with the inputs it would give them (albedo `base_color * 1`,
+/// path factor 1), so the same values. `None` where they vary.
+pub fn constant_colour(
+    prep: &Prepared,
+    sub: &SubTri,
+    params: ShadeParams,
+) -> Option<([f32; 3], [f32; 3])> {
     let t = prep.triangle(sub);
     let mesh = &prep.scene.meshes[t.mesh as usize];
     let mat = &prep.scene.materials[mesh.material];
-    // A surface whose colour does not vary over the triangle (unlit or
-    // flat-lit, no texture, no vertex colours, no grazing factor) needs
-    // only its depth at the pixel: the same calls as below with the
-    // inputs they would get (albedo `base_color * 1`, path factor 1), so
-    // the same fragment, without the barycentric and attribute work.
     let constant = matches!(t.lighting, Lighting::None | Lighting::Flat(_))
         && !params.grazing
         && mat.base_color_texture.is_none()
         && mesh.colors.is_none();
-    if constant {
-        let albedo = surface_albedo(
-            mat,
-            &prep.scene.textures,
-            Vec2::ZERO,
-            UvDerivatives::default(),
-            Vec4::ONE,
-        );
-        let refl = match &t.lighting {
-            Lighting::Flat(r) => *r,
-            _ => Reflectance::default(),
+    if !constant {
+        return None;
+    }
+    let albedo = surface_albedo(
+        mat,
+        &prep.scene.textures,
+        Vec2::ZERO,
+        UvDerivatives::default(),
+        Vec4::ONE,
+    );
+    let refl = match &t.lighting {
+        Lighting::Flat(r) => *r,
+        _ => Reflectance::default(),
+    };
+    let radiance = surface_radiance(mat, albedo.truncate(), &refl);
+    // The depth does not enter the colour or the opacity.
+    let f = make_fragment(
+        mat,
+        params.opacity,
+        radiance,
+        albedo.w.clamp(0.0, 1.0),
+        1.0,
+        0.0,
+        sub.prim,
+    );
+    Some((f.color, f.opacity))
+}
+
+/// The fragment of `sub` at pixel (x, y): [`constant_colour`] and the
+/// depth where that applies, else [`shade_reference`].
+pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams) -> Fragment {
+    if let Some((color, opacity)) = constant_colour(prep, sub, params) {
+        return Fragment {
+            color,
+            opacity,
+            depth: depth_at(sub, sub.tri.edges_at(x, y)),
+            prim: sub.prim,
         };
-        let radiance = surface_radiance(mat, albedo.truncate(), &refl);
-        return make_fragment(
-            mat,
-            params.opacity,
-            radiance,
-            albedo.w.clamp(0.0, 1.0),
-            1.0,
-            depth_at(sub, sub.tri.edges_at(x, y)),
-            sub.prim,
-        );
     }
     shade_reference(prep, sub, x, y, params)
 }
