@@ -223,6 +223,15 @@ fn overflowing_clip_coordinates_are_refused() {
         ..Scene::default()
     };
     scene.validate().expect("finite coordinates are valid");
+    // The CPU's own set-up refuses it too, not only the pipeline's check
+    // before it (which a caller of `Prepared` does not pass through).
+    let prep = oit::cpu::setup::Prepared::new(&scene, 8, 8, None);
+    assert_eq!(prep.unplaceable.len(), 1);
+    let e = prep.check_placeable().unwrap_err().to_string();
+    assert!(
+        e.contains("triangle 0 (primitive 0)") && e.contains("overflow f32"),
+        "{e}"
+    );
     check_every_strategy(
         &scene,
         &Strategy::EVERY_KIND,
