@@ -212,14 +212,7 @@ fn overflowing_clip_coordinates_are_refused() {
             double_sided: true,
             ..Material::default()
         }],
-        camera: Some(Camera {
-            eye: Vec3::ZERO,
-            target: Vec3::new(0.0, 0.0, -1.0),
-            up: Vec3::Y,
-            yfov: 1.0,
-            znear: 0.1,
-            zfar: 3.4e38,
-        }),
+        camera: far_camera(),
         ..Scene::default()
     };
     scene.validate().expect("finite coordinates are valid");
@@ -261,6 +254,73 @@ fn overflowing_clip_coordinates_are_refused() {
         }
         r => assert_eq!(r.unwrap_err().to_string(), e, "the GPU refuses it alike"),
     }
+}
+
+/// Looking down -z with a far plane near f32's largest value.
+fn far_camera() -> Option<Camera> {
+    Some(Camera {
+        eye: Vec3::ZERO,
+        target: Vec3::new(0.0, 0.0, -1.0),
+        up: Vec3::Y,
+        yfov: 1.0,
+        znear: 0.1,
+        zfar: 3.4e38,
+    })
+}
+
+/// The unplaceable triangle of a later mesh, after placeable ones: the
+/// error counts its triangle within its own mesh and its primitive across
+/// the scene (mesh 1's second triangle is primitive 3).
+#[test]
+fn an_unplaceable_triangle_is_named_within_its_mesh() {
+    let mut scene = Scene {
+        name: "overflow, second mesh".into(),
+        camera: far_camera(),
+        ..Scene::default()
+    };
+    scene.materials.push(Material {
+        name: "white".into(),
+        base_color: Vec4::ONE,
+        unlit: true,
+        double_sided: true,
+        ..Material::default()
+    });
+    let quad = [
+        Vec3::new(-1.0, -1.0, -3.0),
+        Vec3::new(1.0, -1.0, -3.0),
+        Vec3::new(1.0, 1.0, -3.0),
+        Vec3::new(-1.0, 1.0, -3.0),
+    ];
+    scene.meshes.push(Mesh {
+        name: "fine".into(),
+        positions: quad.to_vec(),
+        normals: vec![Vec3::Z; 4],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        material: 0,
+        ..Mesh::default()
+    });
+    let mut positions = quad.to_vec();
+    positions.extend([
+        Vec3::new(3e38, 0.0, -3e38),
+        Vec3::new(-3e38, 1.0, -3e38),
+        Vec3::new(0.0, 3e38, -1.0),
+    ]);
+    scene.meshes.push(Mesh {
+        name: "huge".into(),
+        normals: vec![Vec3::Z; positions.len()],
+        positions,
+        indices: vec![[0, 1, 2], [4, 5, 6]],
+        material: 0,
+        ..Mesh::default()
+    });
+    scene.validate().expect("finite coordinates are valid");
+    let prep = oit::cpu::setup::Prepared::new(&scene, 8, 8, None);
+    let e = prep.check_placeable().unwrap_err().to_string();
+    assert!(
+        e.contains("mesh 1 (\"huge\") triangle 1 (primitive 3)")
+            && e.contains("1 triangle(s) in all"),
+        "{e}"
+    );
 }
 
 /// `scene_render`, crash-c1c68366: Gouraud shading of a vertex normal

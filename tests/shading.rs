@@ -426,3 +426,52 @@ fn the_abuffer_is_its_definition_over_the_reference_fragments() {
         assert!(frame.stats.fragments > 200, "{name}: {:?}", frame.stats);
     }
 }
+
+/// A double-sided surface seen from behind is lit as the side facing the
+/// viewer: its face and vertex normals turn round. The same lit quad with
+/// its winding reversed and its normals negated (so the camera sees its
+/// back) must render as the front-facing original in every shading mode.
+/// Without the turn the normals point away from the light and the quad
+/// shows only its ambient term.
+#[test]
+fn a_double_sided_back_face_is_lit_as_the_side_facing_the_viewer() {
+    let front = {
+        let mut s = flat_mesh(Illumination::BlinnPhong {
+            ka: 0.05,
+            kd: 0.8,
+            ks: 0.4,
+            shininess: 20.0,
+        });
+        s.materials[0].double_sided = true;
+        s
+    };
+    let mut back = front.clone();
+    for t in &mut back.meshes[0].indices {
+        t.swap(1, 2);
+    }
+    for n in &mut back.meshes[0].normals {
+        *n = -*n;
+    }
+    for mode in [ShadingMode::Flat, ShadingMode::Gouraud, ShadingMode::Phong] {
+        let r = |s: &Scene| {
+            render(
+                s,
+                &RenderOptions {
+                    shading: Some(mode),
+                    ..opts(Strategy::ABuffer, 32, 32)
+                },
+            )
+            .unwrap()
+        };
+        let (f, b) = (r(&front), r(&back));
+        assert!(
+            f.pixels[16 * 32 + 16][0] > 0.3,
+            "{mode:?}: the front is lit"
+        );
+        // The same triangles with their vertices in another order: the
+        // same pixels, whose interpolation weights may round differently
+        // by an ulp or two; an unlit side would differ by about 0.5.
+        let d = max_diff(&f, &b);
+        assert!(d < 1e-5, "{mode:?}: {d}");
+    }
+}

@@ -173,7 +173,9 @@ impl<'a> Prepared<'a> {
                     ranges: Vec::with_capacity(jobs.len()),
                     unplaceable: Vec::new(),
                 };
-                let base = (c as u32).wrapping_shl(SUB_SHIFT);
+                // Chunks past the id space lose their high bits here; they
+                // are refused (`overfull`) before anything is drawn.
+                let base = (c as u32) << SUB_SHIFT;
                 for (j, &(mi, ti)) in jobs.iter().enumerate() {
                     let prim = (c * SETUP_CHUNK + j) as u32;
                     let before = out.subs.len();
@@ -234,21 +236,7 @@ impl<'a> Prepared<'a> {
     /// silently.
     pub fn check_placeable(&self) -> crate::Result<()> {
         if let Some(prim) = self.overfull {
-            return Err(crate::Error::InvalidScene {
-                location: format!("primitives {prim} to {}", prim as usize + SETUP_CHUNK - 1),
-                message: if prim as usize >= SETUP_CHUNK << (32 - SUB_SHIFT) {
-                    format!(
-                        "the CPU rasterizer numbers at most {} triangles",
-                        SETUP_CHUNK << (32 - SUB_SHIFT)
-                    )
-                } else {
-                    format!(
-                        "clipping these {SETUP_CHUNK} triangles made more than {SUB_CAP} \
-                         screen triangles, more than convex clipping can (7 each): degenerate \
-                         geometry the rasterizer cannot place"
-                    )
-                },
-            });
+            return Err(overfull_error(prim));
         }
         let Some(&(prim, w)) = self.unplaceable.first() else {
             return Ok(());
@@ -388,6 +376,25 @@ impl SetupCtx<'_> {
     }
 }
 
+/// The error for the set-up chunk starting at primitive `prim` whose
+/// screen triangles do not fit its id range (`SUB_CAP`), or which lies past
+/// the id space altogether.
+fn overfull_error(prim: u32) -> crate::Error {
+    let numbered = SETUP_CHUNK << (32 - SUB_SHIFT);
+    crate::Error::InvalidScene {
+        location: format!("primitives {prim} to {}", prim as usize + SETUP_CHUNK - 1),
+        message: if prim as usize >= numbered {
+            format!("the CPU rasterizer numbers at most {numbered} triangles")
+        } else {
+            format!(
+                "clipping these {SETUP_CHUNK} triangles made more than {SUB_CAP} \
+                 screen triangles, more than convex clipping can (7 each): degenerate \
+                 geometry the rasterizer cannot place"
+            )
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -429,5 +436,43 @@ mod tests {
         }
         assert_eq!(seen, ids.len());
         assert_eq!(prep.tris.len(), scene.triangle_count());
+        assert!(!prep.tris.is_empty());
+        let visible = prep.tris.iter().flatten().count();
+        assert_eq!(visible, prep.sub_range.iter().filter(|r| r.1 > r.0).count());
+        assert!(visible > SETUP_CHUNK, "{visible} visible triangles");
+        let in_order: Vec<_> = prep
+            .tris
+            .iter()
+            .map(|t| t.as_ref().map(|t| (t.mesh, t.verts)))
+            .collect();
+        let indexed: Vec<_> = (0..prep.tris.len())
+            .map(|p| prep.tris[p].as_ref().map(|t| (t.mesh, t.verts)))
+            .collect();
+        assert_eq!(in_order, indexed, "`iter` is primitive order");
+    }
+
+    #[test]
+    fn tris_is_empty_only_without_primitives() {
+        assert!(Tris(vec![]).is_empty());
+        assert!(Tris(vec![vec![], vec![]]).is_empty());
+        assert!(!Tris(vec![vec![], vec![None]]).is_empty());
+        assert_eq!(Tris(vec![vec![None], vec![None, None]]).len(), 3);
+    }
+
+    /// Unreachable by any scene this suite can hold in memory (2^29
+    /// triangles, or non-convex clipping), so the messages are checked here.
+    #[test]
+    fn an_overfull_chunk_names_its_primitives_and_the_cause() {
+        let e = overfull_error(2 * SETUP_CHUNK as u32).to_string();
+        assert!(e.contains("primitives 8192 to 12287"), "{e}");
+        assert!(
+            e.contains("clipping these 4096 triangles made more than 32768"),
+            "{e}"
+        );
+        let past = (SETUP_CHUNK << (32 - SUB_SHIFT)) as u32;
+        let e = overfull_error(past).to_string();
+        assert!(e.contains("numbers at most 536870912 triangles"), "{e}");
+        let e = overfull_error(past - SETUP_CHUNK as u32).to_string();
+        assert!(e.contains("clipping these"), "{e}");
     }
 }
