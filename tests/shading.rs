@@ -303,24 +303,32 @@ fn cook_torrance_at_a_grazing_angle_has_its_geometric_term() {
     assert!((r.diffuse.x as f64 - kd / std::f64::consts::PI).abs() < 1e-7);
 }
 
-/// The CPU fragment stage's fast path (`shade`: a colour constant over the
-/// triangle needs only the depth) against the reference path that does
-/// every interpolation (`shade_reference`), bit for bit, on every fragment
-/// of scenes with unlit, flat, Gouraud and Phong surfaces, textures, a
-/// mask, vertex colours, both opacity models and the grazing factor on and
-/// off. Equality is exact because the fast path calls the same functions
-/// with the inputs the full path would give them.
+/// The CPU fragment stage's fast paths against the reference path that
+/// does every interpolation (`shade_reference`), bit for bit, on every
+/// fragment of scenes with unlit, flat, Gouraud and Phong surfaces, all
+/// four illumination models, directional, point and ambient lights,
+/// textures, a mask, vertex colours, both opacity models and the grazing
+/// factor on and off: `shade` (a colour constant over the triangle needs
+/// only the depth) fragment by fragment, and `shade_lanes` (the A-buffer's
+/// batches: the sum over lights eight fragments at a time) over each
+/// triangle's fragments in batches of every size from 1 to 8. Equality is
+/// exact because the fast paths evaluate the reference's expressions in
+/// the reference's order.
 #[test]
 fn the_fast_path_matches_the_reference_bit_for_bit() {
     use oit::cpu::setup::Prepared;
-    use oit::cpu::shade::{shade, shade_reference, ShadeParams};
+    use oit::cpu::shade::{shade, shade_lanes, shade_reference, ShadeParams};
     use oit::shading::opacity::OpacityModel;
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/");
-    let mut scenes: Vec<(String, Scene)> =
-        ["stack", "shading:segments=8", "spheres:count=2", "cyclic"]
-            .iter()
-            .map(|n| (n.to_string(), oit::scene::presets::build(n).unwrap()))
-            .collect();
+    let mut scenes: Vec<(String, Scene)> = [
+        "stack",
+        "shading:segments=8",
+        "spheres:count=4,segments=12",
+        "cyclic",
+    ]
+    .iter()
+    .map(|n| (n.to_string(), oit::scene::presets::build(n).unwrap()))
+    .collect();
     for f in ["AlphaBlendModeTest.glb", "Duck.glb"] {
         let path = format!("{dir}{f}");
         scenes.push((
@@ -337,7 +345,16 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
         ]);
     }
     scenes.push(("stack with vertex colours".into(), coloured));
+    let bits = |f: &oit::Fragment| {
+        (
+            f.color.map(f32::to_bits),
+            f.opacity.map(f32::to_bits),
+            f.depth.to_bits(),
+            f.prim,
+        )
+    };
     let mut compared = 0u64;
+    let mut batches = [0u64; 9];
     for (name, scene) in &scenes {
         for shading in [
             None,
@@ -351,32 +368,51 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
                     let params = ShadeParams { opacity, grazing };
                     for id in prep.subs.ids() {
                         let sub = &prep.subs[id as usize];
+                        let mut at = Vec::new();
+                        let mut want = Vec::new();
                         sub.tri.raster(0, 0, 63, 47, |x, y, _| {
                             let (a, b) = (
                                 shade(&prep, sub, x, y, params),
                                 shade_reference(&prep, sub, x, y, params),
                             );
-                            let bits = |f: &oit::Fragment| {
-                                (
-                                    f.color.map(f32::to_bits),
-                                    f.opacity.map(f32::to_bits),
-                                    f.depth.to_bits(),
-                                    f.prim,
-                                )
-                            };
                             assert_eq!(
                                 bits(&a),
                                 bits(&b),
                                 "{name} {shading:?} {params:?} at ({x}, {y})"
                             );
                             compared += 1;
+                            at.push((x, y));
+                            want.push(b);
                         });
+                        // Batches of 1, 2, ..., 8, 1, 2, ... fragments.
+                        let (mut start, mut size) = (0, 1);
+                        while start < at.len() {
+                            let end = (start + size).min(at.len());
+                            let mut got = vec![oit::Fragment::default(); end - start];
+                            shade_lanes(&prep, sub, &at[start..end], params, &mut got);
+                            for (k, (g, w)) in got.iter().zip(&want[start..end]).enumerate() {
+                                assert_eq!(
+                                    bits(g),
+                                    bits(w),
+                                    "{name} {shading:?} {params:?} at {:?}, lane {k} of {}",
+                                    at[start + k],
+                                    end - start
+                                );
+                            }
+                            batches[end - start] += 1;
+                            start = end;
+                            size = size % 8 + 1;
+                        }
                     }
                 }
             }
         }
     }
     assert!(compared > 100_000, "{compared} fragments compared");
+    assert!(
+        batches[1..].iter().all(|&b| b > 100),
+        "batches by size: {batches:?}"
+    );
 }
 
 /// The CPU A-buffer, with its per-tile memo of constant colours and its

@@ -7,21 +7,26 @@
 //! in one slice (offsets from a prefix sum of the counts). Storage is the
 //! tile's fragment count times 8 bytes plus one offset per pixel, the
 //! budget's figure; the scratch adds 10 bytes per fragment of the tile
-//! being resolved, per worker, reused from tile to tile. (The first
+//! being resolved, per worker, reused from tile to tile, and 40 more where
+//! a fragment's colour varies over its triangle (Phong, textures, vertex
+//! colours: its shaded fragment and its place in a batch). (The first
 //! version rasterized twice, counting then filling, as a GPU A-buffer
 //! does: for small triangles the second raster pass cost more than the
 //! scratch.) Each pixel is then sorted and composited front to back
-//! (`composite::abuffer::resolve_sorted`), shading each fragment once.
+//! (`composite::abuffer::resolve_sorted`), shading each fragment once:
+//! a triangle of constant colour once per tile, the others eight fragments
+//! of one triangle at a time before the pixels are composited.
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{constant_colour, shade, ShadeParams};
+use super::shade::{constant_colour, shade_lanes, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve_sorted, finish};
 use crate::error::{Error, Result};
 use crate::fragment::Fragment;
 use crate::frame::AbufferStages;
+use crate::shading::lanes::LANES;
 use crate::strategy::{Demand, Strategy};
 use std::time::Instant;
 
@@ -40,6 +45,13 @@ struct Scratch {
     /// Per screen triangle of the tile's list, its colour and opacity
     /// where they are constant over it (`shade::constant_colour`).
     constant: Vec<Option<([f32; 3], [f32; 3])>>,
+    /// Per list position, the first entry of `varying` (n + 1 entries).
+    starts: Vec<u32>,
+    /// The fragments whose colour varies (index into `keys`, tile-local
+    /// pixel), grouped by list position: a batch of them is one surface.
+    varying: Vec<(u32, u16)>,
+    /// Their shaded fragments, by index into `keys`.
+    shaded: Vec<Fragment>,
 }
 
 thread_local! {
@@ -89,6 +101,9 @@ fn resolve_tile(
         offsets,
         keys,
         constant,
+        starts,
+        varying,
+        shaded,
     } = scratch;
     let t = Instant::now();
     pixel.clear();
@@ -174,25 +189,81 @@ fn resolve_tile(
         list.iter()
             .map(|&s| constant_colour(prep, &prep.subs[s as usize], params)),
     );
+    // The others are shaded up to `LANES` at a time, a batch being
+    // fragments of one screen triangle (`shade::shade_lanes`): grouped by
+    // list position with a counting sort, then written back by key index.
+    let position = |k: u64| (k & 0xffff_ffff) as usize;
+    starts.clear();
+    starts.resize(list.len() + 1, 0);
+    for &k in keys.iter() {
+        if constant[position(k)].is_none() {
+            starts[position(k) + 1] += 1;
+        }
+    }
+    for j in 0..list.len() {
+        starts[j + 1] += starts[j];
+    }
+    varying.clear();
+    varying.resize(starts[list.len()] as usize, (0, 0));
+    shaded.clear();
+    shaded.resize(
+        if varying.is_empty() { 0 } else { total },
+        Fragment::default(),
+    );
+    for i in 0..n {
+        for idx in offsets[i]..offsets[i + 1] {
+            let j = position(keys[idx as usize]);
+            if constant[j].is_none() {
+                varying[starts[j] as usize] = (idx, i as u16);
+                starts[j] += 1;
+            }
+        }
+    }
+    // `starts[j]` now ends position j's run (the next one's start).
+    let mut begin = 0;
+    for (j, &end) in starts[..list.len()].iter().enumerate() {
+        let sub = &prep.subs[list[j] as usize];
+        for batch in varying[begin as usize..end as usize].chunks(LANES) {
+            let mut at = [(0u32, 0u32); LANES];
+            for (a, &(_, i)) in at.iter_mut().zip(batch) {
+                *a = (
+                    tile.x0 + i as u32 % tile.width(),
+                    tile.y0 + i as u32 / tile.width(),
+                );
+            }
+            let mut out = [Fragment::default(); LANES];
+            shade_lanes(
+                prep,
+                sub,
+                &at[..batch.len()],
+                params,
+                &mut out[..batch.len()],
+            );
+            for (f, &(idx, _)) in out.iter().zip(batch) {
+                shaded[idx as usize] = *f;
+            }
+        }
+        begin = end;
+    }
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
-        let (x, y) = (
-            tile.x0 + i as u32 % tile.width(),
-            tile.y0 + i as u32 / tile.width(),
-        );
-        let slice = &keys[offsets[i] as usize..offsets[i + 1] as usize];
-        let acc = resolve_sorted(slice, |k| {
-            let j = (k & 0xffff_ffff) as usize;
-            let sub = &prep.subs[list[j] as usize];
-            match constant[j] {
+        let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
+        // `resolve_sorted` takes the keys in order, so the index of the
+        // key it asks for is `start` plus the calls so far.
+        let mut idx = start;
+        let acc = resolve_sorted(&keys[start..end], |k| {
+            let j = position(k);
+            let f = match constant[j] {
                 Some((color, opacity)) => Fragment {
                     color,
                     opacity,
                     depth: f32::from_bits((k >> 32) as u32),
-                    prim: sub.prim,
+                    prim: prep.subs[list[j] as usize].prim,
                 },
-                None => shade(prep, sub, x, y, params),
-            }
+                None => shaded[idx],
+            };
+            idx += 1;
+            f
         });
         pixels.push(finish(acc, opaque.base[i]));
     }

@@ -7,6 +7,7 @@ use crate::shading::interpolate::{
     lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame, uv_derivatives,
     UvDerivatives,
 };
+use crate::shading::lanes::{illuminate_lanes, LANES, V3};
 use crate::shading::opacity::OpacityModel;
 use crate::shading::{
     illumination::illuminate_prepared, make_fragment, path_factor, surface_albedo,
@@ -257,3 +258,116 @@ pub fn shade_reference(
         sub.prim,
     )
 }
+
+/// The fragments of `sub` at up to [`LANES`] pixels `at`, into `out`
+/// (`out.len() == at.len()`): per-fragment (Phong) lighting goes through
+/// the lane-wise sum over lights (`shading::lanes`), every other pixel
+/// through [`shade`]. The same values as [`shade_reference`] bit for bit:
+/// each lane computes the reference's expressions in the reference's order
+/// (`tests/shading.rs` checks it); only the schedule differs.
+pub fn shade_lanes(
+    prep: &Prepared,
+    sub: &SubTri,
+    at: &[(u32, u32)],
+    params: ShadeParams,
+    out: &mut [Fragment],
+) {
+    assert!(
+        at.len() <= LANES && out.len() == at.len(),
+        "one batch of at most {LANES}"
+    );
+    let t = prep.triangle(sub);
+    if !matches!(t.lighting, Lighting::PerFragment) {
+        for (f, &(x, y)) in out.iter_mut().zip(at) {
+            *f = shade(prep, sub, x, y, params);
+        }
+        return;
+    }
+    let live = at.len();
+    let mesh = &prep.scene.meshes[t.mesh as usize];
+    let mat = &prep.scene.materials[mesh.material];
+    let [a, b, c] = t.verts.map(|i| i as usize);
+    let w: [Weights; LANES] =
+        std::array::from_fn(|i| at.get(i).map_or(ZERO_WEIGHTS, |&(x, y)| weights(sub, x, y)));
+    // Albedo: constant where nothing varies over the surface (the value
+    // `uv_and_color` gives then: no texture to sample, vertex colour 1).
+    let constant_albedo = (mat.base_color_texture.is_none() && mesh.colors.is_none()).then(|| {
+        surface_albedo(
+            mat,
+            &prep.scene.textures,
+            Vec2::ZERO,
+            UvDerivatives::default(),
+            Vec4::ONE,
+        )
+    });
+    let albedo: [Vec4; LANES] = std::array::from_fn(|i| match (constant_albedo, at.get(i)) {
+        (Some(c), _) => c,
+        (None, Some(&(x, y))) => {
+            let (uv, duv, col) = uv_and_color(prep, sub, w[i].persp, x, y);
+            surface_albedo(mat, &prep.scene.textures, uv, duv, col)
+        }
+        (None, None) => Vec4::ZERO,
+    });
+    let (p0, p1, p2) = (mesh.positions[a], mesh.positions[b], mesh.positions[c]);
+    let pos = V3::from_fn(|i| lerp3(w[i].persp, p0, p1, p2));
+    let s = if t.flipped { -1.0 } else { 1.0 };
+    let (n0, n1, n2) = (
+        mesh.normals[a] * s,
+        mesh.normals[b] * s,
+        mesh.normals[c] * s,
+    );
+    let n = V3::from_fn(|i| phong_normal(w[i].persp, n0, n1, n2, t.face));
+    let mut tan = V3::default();
+    let mut bit = V3::default();
+    if mat.illumination.is_anisotropic() {
+        for (i, wi) in w.iter().enumerate().take(live) {
+            let ni = n.get(i);
+            let (ti, bi) = match &prep.tangents[t.mesh as usize] {
+                Some(tg) => {
+                    let tv = lerp3(wi.persp, tg[a], tg[b], tg[c]);
+                    tangent_frame(ni, tv.truncate(), tv.w)
+                }
+                None => tangent_frame(ni, orthonormal_tangent(ni), 1.0),
+            };
+            tan.set(i, ti);
+            bit.set(i, bi);
+        }
+    }
+    // v = (eye - pos).try_normalize().unwrap_or(n), lane by lane.
+    let v = V3::from_fn(|i| (prep.eye - pos.get(i)).try_normalize().unwrap_or(n.get(i)));
+    let refl = illuminate_lanes(
+        &mat.illumination,
+        &prep.prepared_lights,
+        &pos,
+        &n,
+        &tan,
+        &bit,
+        &v,
+        live,
+    );
+    for (i, f) in out.iter_mut().enumerate() {
+        let radiance = surface_radiance(mat, albedo[i].truncate(), &refl.get(i));
+        let path = if params.grazing {
+            let vi = (prep.eye - pos.get(i)).try_normalize().unwrap_or(n.get(i));
+            path_factor(n.get(i).dot(vi))
+        } else {
+            1.0
+        };
+        *f = make_fragment(
+            mat,
+            params.opacity,
+            radiance,
+            albedo[i].w.clamp(0.0, 1.0),
+            path,
+            w[i].depth,
+            sub.prim,
+        );
+    }
+}
+
+/// The weights of a lane without a pixel (its results are not used).
+const ZERO_WEIGHTS: Weights = Weights {
+    persp: Vec3::ZERO,
+    screen: Vec3::ZERO,
+    depth: 0.0,
+};

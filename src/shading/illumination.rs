@@ -131,11 +131,7 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
         }
         Illumination::CookTorrance { roughness, f0, kd } => {
             let specular = if spec_ok {
-                let vh = v.dot(h).max(0.0);
-                let d = beckmann(nh, roughness);
-                let f = fresnel_schlick(f0, vh);
-                let g = geometric_attenuation(nh, nv, nl, vh);
-                f * (d * g / (4.0 * nl * nv).max(1e-12))
+                cook_torrance_specular(f0, roughness, nl, nv, nh, v.dot(h))
             } else {
                 Vec3::ZERO
             };
@@ -150,21 +146,65 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
             rs,
             rd,
         } => {
-            let diffuse_scalar = 28.0 * rd / (23.0 * PI);
-            let lobe = |x: f32| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
-            let diffuse = (Vec3::ONE - rs) * (diffuse_scalar * lobe(nl) * lobe(nv));
+            let diffuse = ashikhmin_diffuse(rs, rd, nl, nv);
             let specular = if spec_ok {
-                let hk = h.dot(l).max(1e-12);
-                let e = ashikhmin_exponent(h.dot(t), h.dot(b), nu, nv_exp);
-                let norm = ((nu + 1.0) * (nv_exp + 1.0)).sqrt() / (8.0 * PI);
-                let s = norm * nh.powf(e) / (hk * nl.max(nv));
-                fresnel_schlick(rs, hk) * s
+                let hk = h.dot(l);
+                ashikhmin_specular(rs, nu, nv_exp, nl, nv, nh, hk, h.dot(t), h.dot(b))
             } else {
                 Vec3::ZERO
             };
             Reflectance { diffuse, specular }
         }
     }
+}
+
+/// Cook-Torrance's specular term `D F G / (4 (n.l)(n.v))` from the cosines
+/// (`vh = v.h`, clamped here), for [`brdf`] and its lane-wise form.
+#[inline(always)]
+pub fn cook_torrance_specular(
+    f0: Vec3,
+    roughness: f32,
+    nl: f32,
+    nv: f32,
+    nh: f32,
+    vh: f32,
+) -> Vec3 {
+    let vh = vh.max(0.0);
+    let d = beckmann(nh, roughness);
+    let f = fresnel_schlick(f0, vh);
+    let g = geometric_attenuation(nh, nv, nl, vh);
+    f * (d * g / (4.0 * nl * nv).max(1e-12))
+}
+
+/// Ashikhmin and Shirley's (2000) coupled diffuse term:
+/// `28 rd / (23 pi) (1 - rs) (1 - (1 - n.l/2)^5) (1 - (1 - n.v/2)^5)`.
+#[inline(always)]
+pub fn ashikhmin_diffuse(rs: Vec3, rd: f32, nl: f32, nv: f32) -> Vec3 {
+    let diffuse_scalar = 28.0 * rd / (23.0 * PI);
+    let lobe = |x: f32| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
+    (Vec3::ONE - rs) * (diffuse_scalar * lobe(nl) * lobe(nv))
+}
+
+/// Ashikhmin-Shirley's anisotropic specular lobe from the cosines
+/// (`hk = h.l`, clamped here; `ht`, `hb` against the tangent frame).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn ashikhmin_specular(
+    rs: Vec3,
+    nu: f32,
+    nv_exp: f32,
+    nl: f32,
+    nv: f32,
+    nh: f32,
+    hk: f32,
+    ht: f32,
+    hb: f32,
+) -> Vec3 {
+    let hk = hk.max(1e-12);
+    let e = ashikhmin_exponent(ht, hb, nu, nv_exp);
+    let norm = ((nu + 1.0) * (nv_exp + 1.0)).sqrt() / (8.0 * PI);
+    let s = norm * nh.powf(e) / (hk * nl.max(nv));
+    fresnel_schlick(rs, hk) * s
 }
 
 /// Ambient weight of a model (how much ambient light the albedo reflects).

@@ -4,6 +4,7 @@
 //!
 //! * [`interpolate`]: barycentric weights and the normal of each shading mode.
 //! * [`illumination`]: the BRDFs and the sum over lights.
+//! * [`lanes`]: the sum over lights for eight fragments of a surface at once.
 //! * [`opacity`]: exact and linearised opacity from optical depth.
 //! * [`texture`]: trilinear sampling over the mip chain.
 //!
@@ -11,6 +12,7 @@
 
 pub mod illumination;
 pub mod interpolate;
+pub mod lanes;
 pub mod opacity;
 pub mod texture;
 
