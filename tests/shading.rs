@@ -303,6 +303,17 @@ fn cook_torrance_at_a_grazing_angle_has_its_geometric_term() {
     assert!((r.diffuse.x as f64 - kd / std::f64::consts::PI).abs() < 1e-7);
 }
 
+/// A fragment's bits, for comparisons that must be exact (and see NaN).
+type FragmentBits = ([u32; 3], [u32; 3], u32, u32);
+fn fragment_bits(f: &oit::Fragment) -> FragmentBits {
+    (
+        f.color.map(f32::to_bits),
+        f.opacity.map(f32::to_bits),
+        f.depth.to_bits(),
+        f.prim,
+    )
+}
+
 /// The CPU fragment stage's fast paths against the reference path that
 /// does every interpolation (`shade_reference`), bit for bit, on every
 /// fragment of scenes with unlit, flat, Gouraud and Phong surfaces, all
@@ -345,14 +356,7 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
         ]);
     }
     scenes.push(("stack with vertex colours".into(), coloured));
-    let bits = |f: &oit::Fragment| {
-        (
-            f.color.map(f32::to_bits),
-            f.opacity.map(f32::to_bits),
-            f.depth.to_bits(),
-            f.prim,
-        )
-    };
+    let bits = fragment_bits;
     let mut compared = 0u64;
     let mut batches = [0u64; 9];
     for (name, scene) in &scenes {
@@ -510,4 +514,64 @@ fn a_double_sided_back_face_is_lit_as_the_side_facing_the_viewer() {
         let d = max_diff(&f, &b);
         assert!(d < 1e-5, "{mode:?}: {d}");
     }
+}
+
+/// How WBOIT, MBOIT, MLAB and the painters shade on the CPU
+/// (`for_each_shaded_in_front`: constant colours once per triangle and
+/// tile, the rest in batches of eight) hands on the very fragments that
+/// `for_each_in_front` followed by `shade` gives, in the same order (the
+/// order their per-pixel sums and insertions depend on), bit for bit: over
+/// opaque, masked, textured and Phong-lit scenes and every tile of a frame
+/// that cuts triangles at tile borders.
+#[test]
+fn batched_shading_in_front_is_per_fragment_shading_in_order() {
+    use oit::cpu::opaque::opaque_tile;
+    use oit::cpu::setup::Prepared;
+    use oit::cpu::shade::{shade, ShadeParams};
+    use oit::cpu::tiles::grid;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/");
+    let mut scenes: Vec<(String, Scene)> = [
+        "shading:segments=8",
+        "spheres:count=4,segments=12",
+        "foliage:leaves=40,branches=3",
+        "stack",
+    ]
+    .iter()
+    .map(|n| (n.to_string(), oit::scene::presets::build(n).unwrap()))
+    .collect();
+    scenes.push((
+        "Duck.glb".into(),
+        oit::scene::load_with_alpha(&format!("{dir}Duck.glb"), Some(0.5)).unwrap(),
+    ));
+    let (w, h) = (200u32, 130u32);
+    let bits = fragment_bits;
+    let mut compared = 0usize;
+    for (name, scene) in &scenes {
+        let prep = Prepared::new(scene, w, h, None);
+        let (opaque, translucent): (Vec<u32>, Vec<u32>) = prep
+            .subs
+            .ids()
+            .partition(|&id| !prep.is_translucent(&prep.subs[id as usize]));
+        let (_, tiles) = grid(w, h);
+        assert!(tiles.len() > 1, "{name}: a frame of several tiles");
+        // Without the grazing factor unlit surfaces take the constant path.
+        for (tile, grazing) in tiles.iter().flat_map(|t| [(t, false), (t, true)]) {
+            let params = ShadeParams {
+                opacity: oit::OpacityModel::Exact,
+                grazing,
+            };
+            let o = opaque_tile(&prep, tile, &opaque, params, [0.0; 4]);
+            let mut want = Vec::new();
+            o.for_each_in_front(&prep, tile, &translucent, |i, x, y, sub, k| {
+                want.push((i, k, bits(&shade(&prep, sub, x, y, params))))
+            });
+            let mut got = Vec::new();
+            o.for_each_shaded_in_front(&prep, tile, &translucent, params, |i, k, f| {
+                got.push((i, k, bits(f)))
+            });
+            assert_eq!(got, want, "{name}, tile {}", tile.index);
+            compared += want.len();
+        }
+    }
+    assert!(compared > 20_000, "{compared} fragments compared");
 }

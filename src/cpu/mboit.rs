@@ -14,7 +14,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{shade, ShadeParams};
+use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::mboit::{
@@ -38,8 +38,7 @@ pub fn mboit_tile(
     let used = floats(set);
     let stride = 3 + used;
     let mut moments = vec![0.0f32; n * stride];
-    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, _| {
-        let f = shade(prep, sub, x, y, params);
+    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
         let t = moment_terms(set, warp.warp(f.depth), f.opacity);
         let mut m = load(&moments[i * stride..(i + 1) * stride], used);
         add_moments(&mut m, &t);
@@ -47,9 +46,8 @@ pub fn mboit_tile(
     });
     let mut sums = vec![Weighted::default(); n];
     let mut fragments = 0u64;
-    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, _| {
+    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
         fragments += 1;
-        let f = shade(prep, sub, x, y, params);
         let m = load(&moments[i * stride..(i + 1) * stride], used);
         let (t, guarded) = transmittance(set, &m, warp.warp(f.depth));
         add_weighted(

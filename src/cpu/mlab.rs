@@ -11,7 +11,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{shade, ShadeParams};
+use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::finish;
@@ -34,12 +34,11 @@ pub fn mlab_tile(
     let mut merges = vec![0u32; n];
     let mut count = vec![0u32; n];
     let mut fragments = 0u64;
-    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, key| {
+    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, key, f| {
         fragments += 1;
         count[i] += 1;
-        let f = shade(prep, sub, x, y, params);
         let mut l = len[i] as usize;
-        if insert(&mut layers[i * k..(i + 1) * k], &mut l, Layer::of(key, &f)) {
+        if insert(&mut layers[i * k..(i + 1) * k], &mut l, Layer::of(key, f)) {
             merges[i] += 1;
         }
         len[i] = l as u32;

@@ -4,10 +4,11 @@
 //! it; its colours are the base the translucent result is composited over.
 
 use super::setup::{Prepared, SubTri};
-use super::shade::{alpha_at, depth_at, shade, ShadeParams};
+use super::shade::{alpha_at, constant_colour, depth_at, shade, shade_lanes, ShadeParams};
 use super::tiles::Tile;
-use crate::fragment::sort_key;
+use crate::fragment::{sort_key, Fragment};
 use crate::shading::alpha_test;
+use crate::shading::lanes::LANES;
 
 /// The opaque pass of one tile.
 pub struct OpaqueTile {
@@ -33,6 +34,66 @@ impl OpaqueTile {
         mut f: impl FnMut(usize, u32, u32, &'p SubTri, u64),
     ) {
         self.for_each_in_front_at(prep, tile, list, |_, i, x, y, sub, k| f(i, x, y, sub, k));
+    }
+
+    /// [`for_each_in_front`](Self::for_each_in_front) with each fragment
+    /// shaded: `f(i, key, fragment)`, in the same order. A screen triangle
+    /// of constant colour is shaded once per tile (`shade::constant_colour`),
+    /// the others [`LANES`] fragments at a time (`shade::shade_lanes`),
+    /// each batch handed on before the next triangle starts, so that every
+    /// pixel sees its fragments in list order as before. The fragments are
+    /// `shade`'s bit for bit.
+    pub fn for_each_shaded_in_front(
+        &self,
+        prep: &Prepared,
+        tile: &Tile,
+        list: &[u32],
+        params: ShadeParams,
+        mut f: impl FnMut(usize, u64, &Fragment),
+    ) {
+        let mut at = [(0u32, 0u32); LANES];
+        let mut held = [(0usize, 0u64); LANES];
+        let mut out = [Fragment::default(); LANES];
+        for &s in list {
+            let sub = &prep.subs[s as usize];
+            let constant = constant_colour(prep, sub, params);
+            let mut n = 0;
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let i = tile.local(x, y);
+                    let depth = depth_at(sub, e);
+                    let k = sort_key(depth, s);
+                    if k >= self.keys[i] {
+                        return;
+                    }
+                    if let Some((color, opacity)) = constant {
+                        let frag = Fragment {
+                            color,
+                            opacity,
+                            depth,
+                            prim: sub.prim,
+                        };
+                        f(i, k, &frag);
+                        return;
+                    }
+                    at[n] = (x, y);
+                    held[n] = (i, k);
+                    n += 1;
+                    if n == LANES {
+                        shade_lanes(prep, sub, &at, params, &mut out);
+                        for (&(i, k), frag) in held.iter().zip(&out) {
+                            f(i, k, frag);
+                        }
+                        n = 0;
+                    }
+                });
+            if n > 0 {
+                shade_lanes(prep, sub, &at[..n], params, &mut out[..n]);
+                for (&(i, k), frag) in held[..n].iter().zip(&out[..n]) {
+                    f(i, k, frag);
+                }
+            }
+        }
     }
 
     /// [`for_each_in_front`](Self::for_each_in_front), also giving each

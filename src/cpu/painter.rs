@@ -6,7 +6,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{shade, ShadeParams};
+use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::operators::{finish_over, painter_start};
@@ -24,9 +24,9 @@ pub fn painter_tile(
     let n = tile.len();
     let mut acc: Vec<_> = opaque.base.iter().map(|b| painter_start(*b)).collect();
     let mut fragments = 0u64;
-    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, _| {
+    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
         fragments += 1;
-        acc[i] = over(&shade(prep, sub, x, y, params), acc[i]);
+        acc[i] = over(f, acc[i]);
     });
     TileOut {
         pixels: (0..n)

@@ -13,7 +13,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{shade, ShadeParams};
+use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::wboit::{fragment_weight, Precision, WboitAccum};
@@ -34,10 +34,9 @@ pub fn wboit_tile(
     let cam = prep.scene.camera_or_framing();
     let mut acc = vec![WboitAccum::CLEAR; n];
     let mut fragments = 0u64;
-    opaque.for_each_in_front(prep, tile, list, |i, x, y, sub, _| {
-        let f = shade(prep, sub, x, y, params);
-        let w = fragment_weight(weight, &f, cam.znear, cam.zfar);
-        acc[i].add(&f, w, precision);
+    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
+        let w = fragment_weight(weight, f, cam.znear, cam.zfar);
+        acc[i].add(f, w, precision);
         fragments += 1;
     });
     let mut out = TileOut {
