@@ -279,6 +279,47 @@ pub struct Resolved {
 mod tests {
     use super::*;
 
+    /// Each equation's depth factor against the paper's formula in f64, at
+    /// distances where every term shows (the `1e-5` near z = 0.3, the
+    /// `(z/200)^6` term near z = 150, within the clamp) and where the clamp
+    /// bites. f32 evaluation of a few operations: 1e-6 relative; a changed
+    /// term moves the value by 2e-4 or more.
+    #[test]
+    fn depth_factors_are_the_papers_equations() {
+        let clamp = |w: f64| w.clamp(WEIGHT_MIN as f64, WEIGHT_MAX as f64);
+        let eq7 = |z: f64| clamp(10.0 / (1e-5 + (z / 5.0).powi(2) + (z / 200.0).powi(6)));
+        let eq8 = |z: f64| clamp(10.0 / (1e-5 + (z / 10.0).powi(3) + (z / 200.0).powi(6)));
+        let eq9 = |z: f64| clamp(0.03 / (1e-5 + (z / 200.0).powi(4)));
+        let eq10 = |d: f64| clamp(3e3 * (1.0 - d).powi(3));
+        let mut seen_inside = 0;
+        for z in [0.3f32, 0.6, 2.0, 20.0, 45.0, 150.0, 400.0, 3000.0] {
+            let d = z / 3000.0;
+            for (w, want) in [
+                (WboitWeight::Eq7, eq7(z as f64)),
+                (WboitWeight::Eq8, eq8(z as f64)),
+                (WboitWeight::Eq9, eq9(z as f64)),
+                (WboitWeight::Eq10, eq10(d as f64)),
+                (WboitWeight::Const, 1.0),
+            ] {
+                let got = depth_factor(w, z, d) as f64;
+                assert!(
+                    (got - want).abs() <= 1e-6 * want,
+                    "{w:?} at z = {z}: {got} against {want}"
+                );
+                if want > WEIGHT_MIN as f64 && want < WEIGHT_MAX as f64 {
+                    seen_inside += 1;
+                }
+            }
+        }
+        assert!(seen_inside > 20, "{seen_inside} values inside the clamp");
+    }
+
+    #[test]
+    fn scalar_opacity_is_the_channel_mean() {
+        let f = frag([0.0; 3], [0.3, 0.6, 0.9], 0.5);
+        assert!((scalar_opacity(&f) - 0.6).abs() < 1e-7);
+    }
+
     fn frag(color: [f32; 3], opacity: [f32; 3], depth: f32) -> Fragment {
         Fragment {
             color,
