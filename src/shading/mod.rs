@@ -101,3 +101,84 @@ pub fn make_fragment(
         prim,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `1/|n.v|`, capped at [`opacity::MAX_PATH_FACTOR`] where the view
+    /// grazes (`|n.v| <= 1/16`), the same from either side.
+    #[test]
+    fn path_factor_is_the_inverse_cosine_capped() {
+        for (c, want) in [
+            (1.0f32, 1.0f32),
+            (0.5, 2.0),
+            (-0.5, 2.0),
+            (0.25, 4.0),
+            (0.1, 10.0),
+            (1.0 / 16.0, 16.0),
+            (0.05, 16.0),
+            (0.0, 16.0),
+            (-0.01, 16.0),
+        ] {
+            let got = path_factor(c);
+            assert!(
+                (got - want).abs() <= 1e-6 * want,
+                "n.v = {c}: {got}, want {want}"
+            );
+        }
+        assert_eq!(opacity::MAX_PATH_FACTOR, 16.0);
+    }
+
+    /// Base colour times vertex colour, channel by channel; no texture.
+    #[test]
+    fn albedo_is_base_colour_times_vertex_colour() {
+        let m = Material {
+            base_color: Vec4::new(0.5, 0.8, 1.0, 0.6),
+            ..Material::default()
+        };
+        let a = surface_albedo(
+            &m,
+            &[],
+            Vec2::ZERO,
+            UvDerivatives::default(),
+            Vec4::new(0.5, 0.25, 0.2, 0.5),
+        );
+        assert_eq!(a, Vec4::new(0.25, 0.2, 0.2, 0.3));
+    }
+
+    /// Lit radiance is `albedo * diffuse + specular`, plus emission, and
+    /// never negative; unlit radiance is the albedo plus emission.
+    #[test]
+    fn radiance_adds_emission_and_is_never_negative() {
+        let refl = Reflectance {
+            diffuse: Vec3::new(0.5, 1.0, 2.0),
+            specular: Vec3::new(0.125, 0.0, 0.25),
+        };
+        let lit = Material {
+            emissive: Vec3::new(0.25, 0.5, 0.0),
+            ..Material::default()
+        };
+        let albedo = Vec3::new(0.5, 0.25, 0.125);
+        assert_eq!(
+            surface_radiance(&lit, albedo, &refl),
+            Vec3::new(0.625, 0.75, 0.5)
+        );
+        let unlit = Material {
+            unlit: true,
+            ..lit.clone()
+        };
+        assert_eq!(
+            surface_radiance(&unlit, albedo, &refl),
+            Vec3::new(0.75, 0.75, 0.125)
+        );
+        let negative = Reflectance {
+            diffuse: Vec3::ZERO,
+            specular: Vec3::new(-1.0, 0.0, 0.0),
+        };
+        assert_eq!(
+            surface_radiance(&Material::default(), albedo, &negative).x,
+            0.0
+        );
+    }
+}
