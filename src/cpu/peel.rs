@@ -11,7 +11,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{depth_at, shade, ShadeParams};
+use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
@@ -74,6 +74,7 @@ pub fn peel_layers(
     let mut bound = vec![FIRST_BOUND; n];
     let mut nearest = vec![u64::MAX; n];
     let mut acc = vec![Accum::CLEAR; n];
+    let mut todo: Vec<(u32, u32)> = Vec::new();
     let mut fragments = 0u64;
     let mut layers = 0u32;
     let mut left_out = 0u64;
@@ -113,15 +114,13 @@ pub fn peel_layers(
             if acc[i].is_opaque() {
                 continue;
             }
-            let (x, y) = (
-                tile.x0 + i as u32 % tile.width(),
-                tile.y0 + i as u32 / tile.width(),
-            );
-            acc[i] = under(
-                acc[i],
-                &shade(prep, &prep.subs[(k & 0xffff_ffff) as usize], x, y, params),
-            );
+            todo.push(((k & 0xffff_ffff) as u32, i as u32));
         }
+        // This pass's fragments, one per pixel, shaded by triangle.
+        shade_by_triangle(prep, tile, &mut todo, params, |i, f| {
+            acc[i] = under(acc[i], f)
+        });
+        todo.clear();
         if peeled == 0 {
             break;
         }

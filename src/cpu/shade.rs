@@ -2,6 +2,7 @@
 //! triangle's attributes at a pixel and shade them.
 
 use super::setup::{Lighting, Prepared, SubTri};
+use super::tiles::Tile;
 use crate::fragment::Fragment;
 use crate::shading::interpolate::{
     lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame, uv_derivatives,
@@ -362,6 +363,36 @@ pub fn shade_lanes(
             w[i].depth,
             sub.prim,
         );
+    }
+}
+
+/// Shades one fragment for each `(screen triangle id, tile-local pixel)`
+/// of `items` (sorted here, by triangle) so that the fragments of one
+/// triangle go through [`shade_lanes`] together; `f(i, fragment)` gets
+/// them in that order. For passes that shade at most one fragment per
+/// pixel (a peel), where the order across pixels does not matter.
+pub fn shade_by_triangle(
+    prep: &Prepared,
+    tile: &Tile,
+    items: &mut [(u32, u32)],
+    params: ShadeParams,
+    mut f: impl FnMut(usize, &Fragment),
+) {
+    items.sort_unstable();
+    for run in items.chunk_by(|a, b| a.0 == b.0) {
+        let sub = &prep.subs[run[0].0 as usize];
+        for batch in run.chunks(LANES) {
+            let mut at = [(0u32, 0u32); LANES];
+            for (a, &(_, i)) in at.iter_mut().zip(batch) {
+                *a = (tile.x0 + i % tile.width(), tile.y0 + i / tile.width());
+            }
+            let mut out = [Fragment::default(); LANES];
+            let k = batch.len();
+            shade_lanes(prep, sub, &at[..k], params, &mut out[..k]);
+            for (frag, &(_, i)) in out.iter().zip(batch) {
+                f(i as usize, frag);
+            }
+        }
     }
 }
 
