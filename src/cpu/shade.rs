@@ -349,8 +349,8 @@ pub fn shade_lanes(
     for (i, f) in out.iter_mut().enumerate() {
         let radiance = surface_radiance(mat, albedo[i].truncate(), &refl.get(i));
         let path = if params.grazing {
-            let vi = (prep.eye - pos.get(i)).try_normalize().unwrap_or(n.get(i));
-            path_factor(n.get(i).dot(vi))
+            // The view vector the lights used (the reference computes it again).
+            path_factor(n.get(i).dot(v.get(i)))
         } else {
             1.0
         };
