@@ -110,15 +110,7 @@ fn tile_census(
 /// Runs the census over the whole view.
 pub fn census(prep: &Prepared) -> Census {
     let (tiles_x, tiles) = tiles::grid(prep.width, prep.height);
-    let all = prep.subs.ids();
-    let translucent = |s: &u32| prep.is_translucent(&prep.subs[*s as usize]);
-    let opaque_lists = tiles::bin(
-        prep,
-        tiles_x,
-        tiles.len(),
-        all.clone().filter(|s| !translucent(s)),
-    );
-    let lists = tiles::bin(prep, tiles_x, tiles.len(), all.filter(translucent));
+    let [opaque_lists, lists] = tiles::bin_opaque_translucent(prep, tiles_x, tiles.len());
     let n = prep.tris.len();
     let ro = ranks(&object_order(prep.scene, prep.view), n);
     let rt = ranks(&triangle_order(prep.scene, prep.view), n);

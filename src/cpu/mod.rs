@@ -155,35 +155,30 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
         grazing: opts.grazing,
     };
     let (tiles_x, tiles) = tiles::grid(w, h);
-    let translucent = |s: &u32| prep.is_translucent(&prep.subs[*s as usize]);
-    let all = prep.subs.ids();
-    let opaque_lists = tiles::bin(
-        &prep,
-        tiles_x,
-        tiles.len(),
-        all.clone().filter(|s| !translucent(s)),
-    );
-    let subs_of = |prims: Vec<u32>| {
-        let prep = &prep;
-        prims.into_iter().flat_map(move |p| {
-            let (a, b) = prep.sub_range[p as usize];
-            a..b
-        })
+    let [opaque_lists, in_id_order] = tiles::bin_opaque_translucent(&prep, tiles_x, tiles.len());
+    let painted = |prims: Vec<u32>| -> Vec<u32> {
+        prims
+            .into_iter()
+            .flat_map(|p| {
+                let (a, b) = prep.sub_range[p as usize];
+                a..b
+            })
+            .collect()
     };
     let translucent_lists = match opts.strategy {
         Strategy::PainterObject => tiles::bin(
             &prep,
             tiles_x,
             tiles.len(),
-            subs_of(object_order(scene, prep.view)),
+            &painted(object_order(scene, prep.view)),
         ),
         Strategy::PainterTriangle => tiles::bin(
             &prep,
             tiles_x,
             tiles.len(),
-            subs_of(triangle_order(scene, prep.view)),
+            &painted(triangle_order(scene, prep.view)),
         ),
-        _ => tiles::bin(&prep, tiles_x, tiles.len(), all.filter(translucent)),
+        _ => in_id_order,
     };
     stages.binning_ms = ms(t);
     // Storage lives per tile, and a tile's lists are freed when it is done:
