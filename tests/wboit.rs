@@ -296,6 +296,42 @@ fn fp16_underflow_is_reported(b: Backend) {
     assert_eq!(full.stats.underflow_pixels, 0);
 }
 
+/// The division's guard counted: the underflow case above with an emissive
+/// material (radiance 1,000.8, so a fragment's premultiplied colour is
+/// 1.0 against its opacity 1e-3). In fp16 every `Σ w·a` rounds to 0 while
+/// `Σ w·c` (1e-5) does not: every pixel is guarded (its translucent colour
+/// lost, counted) and shows the base through the revealage. In fp32
+/// nothing is guarded.
+fn fp16_guard_is_counted(b: Backend) {
+    let mut s = layers(3, -500.0, 1e-3, 0.8);
+    for m in &mut s.materials {
+        m.emissive = Vec3::splat(1000.0);
+    }
+    let base = [0.2, 0.4, 0.6, 1.0];
+    let o = oit::RenderOptions {
+        background: base,
+        ..opts(wboit(WboitWeight::Eq9, true), W, H)
+    };
+    let f = render_on(b, &s, &o);
+    assert_eq!(f.stats.guarded_pixels, u64::from(W * H), "{}", b.name());
+    assert_eq!(f.stats.underflow_pixels, u64::from(W * H), "{}", b.name());
+    assert_eq!(f.count_invalid(), 0);
+    for (got, b) in f.pixels[0].iter().zip(&base[..3]) {
+        // As in the underflow case: the base times (1 - 1e-3)^3 in half.
+        let expect = b * (1.0f32 - 1e-3).powi(3);
+        assert!((got - expect).abs() < 1e-3, "{:?}", f.pixels[0]);
+    }
+    let full = render_on(
+        b,
+        &s,
+        &oit::RenderOptions {
+            strategy: wboit(WboitWeight::Eq9, false),
+            ..o
+        },
+    );
+    assert_eq!(full.stats.guarded_pixels, 0);
+}
+
 /// The strategy's stats: one pass, the fragments the A-buffer counts, and
 /// the storage formula's bytes.
 fn stats_are_the_tables(b: Backend) {
@@ -323,6 +359,7 @@ mod scenes {
     on_both_backends!(
         fp16_overflow_is_reported,
         fp16_underflow_is_reported,
+        fp16_guard_is_counted,
         stats_are_the_tables,
     );
 }
