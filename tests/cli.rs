@@ -74,6 +74,45 @@ fn render_scenes_analyze_and_compare() {
     assert!(cmp.join("painter-object-exact-error.png").exists());
 }
 
+/// `render --repeat N` times N frames after a warm-up and prints their
+/// median first (where the peer script reads the time), the warm-up and
+/// the range after it; the file is the same frame a single render writes.
+#[test]
+fn render_repeat_prints_the_median_of_warm_frames() {
+    let d = tmp("repeat");
+    let (one, three) = (d.join("one.exr"), d.join("three.exr"));
+    let args = |out: &PathBuf, repeat: &str| {
+        let mut v = vec!["render", "--scene", "cyclic", "--size", "40x30", "--out"];
+        v.push(out.to_str().unwrap());
+        v.extend(["--repeat", repeat]);
+        v.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| oit(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (ok, out) = run(args(&one, "0"));
+    assert!(ok && !out.contains("median"), "{out}");
+    let (ok, out) = run(args(&three, "3"));
+    assert!(ok, "{out}");
+    let line = out.lines().last().unwrap();
+    let num = |after: &str| -> f64 {
+        let rest = &line[line
+            .find(after)
+            .unwrap_or_else(|| panic!("{after:?} in {line}"))
+            + after.len()..];
+        rest[..rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap()]
+            .parse()
+            .unwrap()
+    };
+    let (median, lo, hi) = (num(" in "), num("; "), num(" to "));
+    assert!(
+        line.contains("median of 3 frames after a warm-up frame of"),
+        "{line}"
+    );
+    assert!(lo <= median && median <= hi, "{line}");
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&three).unwrap());
+}
+
 #[test]
 fn bad_input_exits_non_zero_with_a_message() {
     let d = tmp("bad");

@@ -140,6 +140,13 @@ struct RenderArgs {
     /// Output file (.png or .exr).
     #[arg(long)]
     out: PathBuf,
+    /// Time N frames after a warm-up frame in this process and print their
+    /// median (0: one frame, timed as it comes). A single frame in a fresh
+    /// process pays for first touching its memory; a renderer drawing
+    /// frame after frame, and a peer timed the same way (`Render()` after a
+    /// warm-up), does not.
+    #[arg(long, default_value_t = 0)]
+    repeat: usize,
 }
 
 fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
@@ -171,7 +178,29 @@ fn render(a: RenderArgs) -> Result<()> {
         max_memory: a.max_memory,
         ..RenderOptions::default()
     };
-    let frame = oit::render(&scene, &opts)?;
+    let mut frame = oit::render(&scene, &opts)?;
+    let first_ms = frame.timing.wall_ms;
+    let mut times = Vec::with_capacity(a.repeat);
+    for _ in 0..a.repeat {
+        frame = oit::render(&scene, &opts)?;
+        times.push(frame.timing.wall_ms);
+    }
+    let ms = if times.is_empty() {
+        first_ms
+    } else {
+        times.sort_by(f64::total_cmp);
+        times[times.len() / 2]
+    };
+    let timed = if times.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " (median of {} frames after a warm-up frame of {first_ms:.1} ms; {:.1} to {:.1})",
+            times.len(),
+            times[0],
+            times[times.len() - 1]
+        )
+    };
     if let Some(c) = &frame.auto {
         println!("auto chose {}: {}", c.chosen, c.explain);
     }
@@ -183,14 +212,13 @@ fn render(a: RenderArgs) -> Result<()> {
         .with_context(|| format!("writing {}", a.out.display()))?;
     let s = &frame.stats;
     println!(
-        "{}: {} {} {} {}x{} in {:.1} ms; {} translucent fragments ({} opaque), {} layers, {} bytes of compositing storage{} -> {}",
+        "{}: {} {} {} {}x{} in {ms:.1} ms{timed}; {} translucent fragments ({} opaque), {} layers, {} bytes of compositing storage{} -> {}",
         scene.name,
         opts.backend.name(),
         opts.strategy,
         opts.opacity.name(),
         opts.width,
         opts.height,
-        frame.timing.wall_ms,
         s.fragments,
         s.opaque_fragments,
         s.layers,
