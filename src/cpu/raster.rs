@@ -197,15 +197,44 @@ impl ScreenTri {
             (y[2] - y[1]) * ONE,
             (y[0] - y[2]) * ONE,
         ];
+        let b = self.bias.map(i64::from);
         for py in y0..=y1 {
             let mut e = self.edges_at(x0, py);
-            for px in x0..=x1 {
-                if self.inside(e) {
-                    f(px, py, e);
+            // A row in runs of up to 64 pixels: first the mask of covered
+            // pixels, without a branch per pixel (a pixel is inside when
+            // each `e + bias` is non-negative, that is when their bitwise
+            // or is: the sign bit of the or is set when any sign bit is),
+            // then a call per covered pixel. (A test and branch per pixel
+            // mispredicted at every edge of every row of small triangles.)
+            let mut px = x0;
+            loop {
+                let n = (x1 - px).min(63) + 1;
+                let mut t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]];
+                let mut mask = 0u64;
+                for i in 0..n {
+                    mask |= u64::from((t[0] | t[1] | t[2]) >= 0) << i;
+                    for k in 0..3 {
+                        t[k] += step[k];
+                    }
                 }
+                while mask != 0 {
+                    let i = mask.trailing_zeros();
+                    mask &= mask - 1;
+                    let d = i64::from(i);
+                    f(
+                        px + i,
+                        py,
+                        [e[0] + d * step[0], e[1] + d * step[1], e[2] + d * step[2]],
+                    );
+                }
+                if x1 - px < 64 {
+                    break;
+                }
+                let d = i64::from(n);
                 for k in 0..3 {
-                    e[k] += step[k];
+                    e[k] += d * step[k];
                 }
+                px += n;
             }
         }
     }
@@ -240,6 +269,62 @@ mod tests {
         assert_eq!(covered, 36);
         assert_eq!(grid[0], 1);
         assert_eq!(grid[(6 * w + 6) as usize], 0);
+    }
+
+    /// `raster`'s masks over runs of 64 pixels give what a test of every
+    /// pixel of the rectangle gives, the same pixels in the same order with
+    /// the same edge values: triangles small and large, thin, clockwise
+    /// and not, over rectangles narrower and wider than a run (64, 65 and
+    /// 200 columns, offset so that runs start mid-triangle).
+    #[test]
+    fn masked_runs_are_the_per_pixel_test() {
+        let (w, h) = (230u32, 120u32);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |range: f32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 * range
+        };
+        let mut cases = 0;
+        for _ in 0..300 {
+            let scale = [3.0, 40.0, 260.0][cases % 3];
+            let (cx, cy) = (next(w as f32), next(h as f32));
+            let v: Vec<(i64, i64)> = (0..3)
+                .map(|_| {
+                    (
+                        snap(cx + next(scale) - scale / 2.0),
+                        snap(cy + next(scale) - scale / 2.0),
+                    )
+                })
+                .collect();
+            let Some((t, _, _)) =
+                ScreenTri::new([v[0].0, v[1].0, v[2].0], [v[0].1, v[1].1, v[2].1], w, h)
+            else {
+                continue;
+            };
+            cases += 1;
+            for (rx0, ry0, rx1, ry1) in [
+                (0, 0, w - 1, h - 1),
+                (37, 5, 100, 90),
+                (3, 0, 67, 119),
+                (64, 2, 127, 50),
+            ] {
+                let mut got = Vec::new();
+                t.raster(rx0, ry0, rx1, ry1, |x, y, e| got.push((x, y, e)));
+                let mut want = Vec::new();
+                for y in t.y0.max(ry0)..=t.y1.min(ry1) {
+                    for x in t.x0.max(rx0)..=t.x1.min(rx1) {
+                        let e = t.edges_at(x, y);
+                        if t.inside(e) {
+                            want.push((x, y, e));
+                        }
+                    }
+                }
+                assert_eq!(got, want, "{t:?} over ({rx0}, {ry0})-({rx1}, {ry1})");
+            }
+        }
+        assert!(cases > 200, "{cases} triangles");
     }
 
     #[test]
