@@ -193,15 +193,20 @@ fn resolve_tile(
     // fragments of one screen triangle (`shade::shade_lanes`): grouped by
     // list position with a counting sort, then written back by key index.
     let position = |k: u64| (k & 0xffff_ffff) as usize;
+    // (A tile of constant colours only, as in an unlit scene, skips the
+    // two passes over its keys: every run is empty.)
+    let any_varying = constant.iter().any(Option::is_none);
     starts.clear();
     starts.resize(list.len() + 1, 0);
-    for &k in keys.iter() {
-        if constant[position(k)].is_none() {
-            starts[position(k) + 1] += 1;
+    if any_varying {
+        for &k in keys.iter() {
+            if constant[position(k)].is_none() {
+                starts[position(k) + 1] += 1;
+            }
         }
-    }
-    for j in 0..list.len() {
-        starts[j + 1] += starts[j];
+        for j in 0..list.len() {
+            starts[j + 1] += starts[j];
+        }
     }
     varying.clear();
     varying.resize(starts[list.len()] as usize, (0, 0));
@@ -210,7 +215,7 @@ fn resolve_tile(
         if varying.is_empty() { 0 } else { total },
         Fragment::default(),
     );
-    for i in 0..n {
+    for i in (0..n).filter(|_| any_varying) {
         for idx in offsets[i]..offsets[i + 1] {
             let j = position(keys[idx as usize]);
             if constant[j].is_none() {
