@@ -19,7 +19,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
-use super::shade::{constant_colour, shade_lanes, ShadeParams};
+use super::shade::{shade_lanes, ConstantColours, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::{abuffer::resolve_sorted, finish};
@@ -185,9 +185,10 @@ fn resolve_tile(
     // A triangle whose colour is constant is shaded once per tile, not
     // once per fragment (the same values: `shade` takes the same path).
     constant.clear();
+    let mut colours = ConstantColours::default();
     constant.extend(
         list.iter()
-            .map(|&s| constant_colour(prep, &prep.subs[s as usize], params)),
+            .map(|&s| colours.get(prep, &prep.subs[s as usize], params)),
     );
     // The others are shaded up to `LANES` at a time, a batch being
     // fragments of one screen triangle (`shade::shade_lanes`): grouped by

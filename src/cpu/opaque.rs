@@ -4,7 +4,7 @@
 //! it; its colours are the base the translucent result is composited over.
 
 use super::setup::{Prepared, SubTri};
-use super::shade::{alpha_at, constant_colour, depth_at, shade, shade_lanes, ShadeParams};
+use super::shade::{alpha_at, depth_at, shade, shade_lanes, ConstantColours, ShadeParams};
 use super::tiles::Tile;
 use crate::fragment::{sort_key, Fragment};
 use crate::shading::alpha_test;
@@ -54,9 +54,10 @@ impl OpaqueTile {
         let mut at = [(0u32, 0u32); LANES];
         let mut held = [(0usize, 0u64); LANES];
         let mut out = [Fragment::default(); LANES];
+        let mut colours = ConstantColours::default();
         for &s in list {
             let sub = &prep.subs[s as usize];
-            let constant = constant_colour(prep, sub, params);
+            let constant = colours.get(prep, sub, params);
             let mut n = 0;
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {

@@ -157,6 +157,45 @@ pub fn constant_colour(
     Some((f.color, f.opacity))
 }
 
+/// [`constant_colour`] over a run of screen triangles, remembering the
+/// last unlit mesh's answer: without lighting it depends on the mesh (its
+/// material and whether it has vertex colours) and the frame's parameters
+/// only, so consecutive triangles of one mesh share it (the opacity model's
+/// `ln`/`exp` were most of its cost, once per triangle per tile). The same
+/// values as calling it for each.
+#[derive(Default)]
+pub struct ConstantColours {
+    unlit: Option<(u32, Constant)>,
+}
+
+/// What [`constant_colour`] answers: premultiplied colour and opacity, or
+/// `None` where they vary over the triangle.
+pub type Constant = Option<([f32; 3], [f32; 3])>;
+
+impl ConstantColours {
+    /// `constant_colour(prep, sub, params)`.
+    #[inline]
+    pub fn get(
+        &mut self,
+        prep: &Prepared,
+        sub: &SubTri,
+        params: ShadeParams,
+    ) -> Constant {
+        let t = prep.triangle(sub);
+        if !matches!(t.lighting, Lighting::None) {
+            return constant_colour(prep, sub, params);
+        }
+        match self.unlit {
+            Some((mesh, c)) if mesh == t.mesh => c,
+            _ => {
+                let c = constant_colour(prep, sub, params);
+                self.unlit = Some((t.mesh, c));
+                c
+            }
+        }
+    }
+}
+
 /// The fragment of `sub` at pixel (x, y): [`constant_colour`] and the
 /// depth where that applies, else [`shade_reference`].
 pub fn shade(prep: &Prepared, sub: &SubTri, x: u32, y: u32, params: ShadeParams) -> Fragment {
@@ -410,6 +449,51 @@ const ZERO_WEIGHTS: Weights = Weights {
 mod tests {
     use super::*;
     use crate::scene::{Camera, Material, Mesh, Scene, Texture, Wrap};
+
+    /// `ConstantColours` answers what `constant_colour` answers for every
+    /// screen triangle, in id order and in an order that goes back and
+    /// forth between meshes, for both opacity models and with the grazing
+    /// factor (which makes nothing constant), on scenes with several unlit
+    /// meshes of different colours and lit ones.
+    #[test]
+    fn remembered_constant_colours_are_constant_colour() {
+        use crate::OpacityModel;
+        let mut distinct = 0;
+        for name in [
+            "stack",
+            "cyclic",
+            "foliage",
+            "shading",
+            "smoke:particles=50",
+        ] {
+            let scene = crate::scene::presets::build(name).unwrap();
+            let prep = Prepared::new(&scene, 96, 80, None);
+            let ids: Vec<u32> = prep.subs.ids().collect();
+            let mut back_and_forth = ids.clone();
+            back_and_forth.reverse();
+            back_and_forth.extend(ids.iter().step_by(3));
+            for opacity in [OpacityModel::Exact, OpacityModel::Linear] {
+                for grazing in [false, true] {
+                    let params = ShadeParams { opacity, grazing };
+                    for order in [&ids, &back_and_forth] {
+                        let mut memo = ConstantColours::default();
+                        let mut seen = Vec::new();
+                        for &s in order.iter() {
+                            let sub = &prep.subs[s as usize];
+                            let want = constant_colour(&prep, sub, params);
+                            assert_eq!(memo.get(&prep, sub, params), want, "{name} {s}");
+                            if want.is_some() && !seen.contains(&want) {
+                                seen.push(want);
+                            }
+                        }
+                        assert!(!grazing || seen.is_empty());
+                        distinct = distinct.max(seen.len());
+                    }
+                }
+            }
+        }
+        assert!(distinct >= 3, "{distinct} distinct constant colours");
+    }
 
     /// The texture-coordinate derivatives that pick the mip level are the
     /// slope of the fragment's own coordinate at its own point, the pixel
