@@ -127,8 +127,13 @@ fn resolve_tile(
         list.windows(2).all(|w| w[0] < w[1]),
         "the A-buffer's list is in id order"
     );
+    // Each pixel's fragments are counted as they come (the counting sort's
+    // first pass, `offsets[p + 1]`).
+    offsets.clear();
+    offsets.resize(n + 1, 0);
     opaque.for_each_in_front_at(prep, tile, list, |j, i, _, _, _, k| {
         if !over {
+            offsets[i + 1] += 1;
             pixel.push(i as u16);
             key.push(k & !0xffff_ffff | j as u64);
             over = key.len() % 4096 == 0 && need(key.len()) > budget;
@@ -156,11 +161,6 @@ fn resolve_tile(
     }
     let t = Instant::now();
     // Counting sort by pixel; within a pixel, raster order.
-    offsets.clear();
-    offsets.resize(n + 1, 0);
-    for &p in pixel.iter() {
-        offsets[p as usize + 1] += 1;
-    }
     for i in 0..n {
         offsets[i + 1] += offsets[i];
     }

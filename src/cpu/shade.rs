@@ -175,12 +175,7 @@ pub type Constant = Option<([f32; 3], [f32; 3])>;
 impl ConstantColours {
     /// `constant_colour(prep, sub, params)`.
     #[inline]
-    pub fn get(
-        &mut self,
-        prep: &Prepared,
-        sub: &SubTri,
-        params: ShadeParams,
-    ) -> Constant {
+    pub fn get(&mut self, prep: &Prepared, sub: &SubTri, params: ShadeParams) -> Constant {
         let t = prep.triangle(sub);
         if !matches!(t.lighting, Lighting::None) {
             return constant_colour(prep, sub, params);
