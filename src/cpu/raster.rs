@@ -25,7 +25,19 @@ pub const TILE: u32 = 32;
 /// off in f32 first, so a position the subtraction rounds snaps as there.
 #[inline]
 pub fn snap(v: f32) -> i64 {
-    ((v - 0.5) * ONE as f32).round_ties_even() as i64 + ONE / 2
+    let s = (v - 0.5) * ONE as f32;
+    // Below 2^22 in magnitude, adding and taking off 1.5 * 2^23 rounds to
+    // an integer, halves to even (the sum lies in [2^23, 2^24), where f32's
+    // step is 1, and the default rounding is to nearest, ties to even):
+    // `round_ties_even` without a call (the x86-64 baseline has no
+    // rounding instruction, so it calls `rintf`, six times a triangle).
+    const MAGIC: f32 = 12_582_912.0;
+    let r = if s.abs() < 4_194_304.0 {
+        (s + MAGIC) - MAGIC
+    } else {
+        s.round_ties_even()
+    };
+    r as i64 + ONE / 2
 }
 
 /// A screen triangle ready to rasterize: fixed-point vertices in an order
@@ -325,6 +337,52 @@ mod tests {
             }
         }
         assert!(cases > 200, "{cases} triangles");
+    }
+
+    /// `snap`'s rounding without a call is `round_ties_even`'s: every
+    /// half-pixel step (the ties) and its neighbours one f32 step either
+    /// side, near and at the switch to `round_ties_even` (2^22 in fixed
+    /// point, 16,384 pixels), plus infinities and NaN's saturating casts.
+    #[test]
+    fn snap_rounds_halves_to_even_as_round_ties_even() {
+        let reference = |v: f32| ((v - 0.5) * ONE as f32).round_ties_even() as i64 + ONE / 2;
+        let mut checked = 0;
+        let mut check = |v: f32| {
+            assert_eq!(snap(v), reference(v), "{v:e}");
+            checked += 1;
+        };
+        for i in -40_000i32..40_000 {
+            // Ties in fixed point: (v - 0.5) * 256 = k + 1/2.
+            let tie = (i as f32 + 0.5) / ONE as f32 + 0.5;
+            for v in [tie, tie.next_up(), tie.next_down(), i as f32 * 0.37] {
+                check(v);
+            }
+        }
+        for k in [4_194_304.0f32, 8_388_608.0, 12_582_912.0, 16_777_216.0] {
+            for sign in [1.0f32, -1.0] {
+                let v = sign * k / ONE as f32 + 0.5;
+                let mut x = v;
+                for _ in 0..64 {
+                    check(x);
+                    check(2.0 * v - x);
+                    x = x.next_up();
+                }
+            }
+        }
+        for v in [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MAX,
+            -f32::MAX,
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+        ] {
+            check(v);
+        }
+        assert!(checked > 300_000);
     }
 
     #[test]
