@@ -160,9 +160,11 @@ pub fn constant_colour(
 /// [`constant_colour`] over a run of screen triangles, remembering the
 /// last unlit mesh's answer: without lighting it depends on the mesh (its
 /// material and whether it has vertex colours) and the frame's parameters
-/// only, so consecutive triangles of one mesh share it (the opacity model's
-/// `ln`/`exp` were most of its cost, once per triangle per tile). The same
-/// values as calling it for each.
+/// only, so consecutive triangles of one mesh share it (it looked up the
+/// triangle's material and worked out the albedo, radiance and opacity,
+/// with the opacity model's `ln`/`exp` where the material absorbs or the
+/// model is linear, once per triangle per tile). The same values as
+/// calling it for each.
 #[derive(Default)]
 pub struct ConstantColours {
     unlit: Option<(u32, Constant)>,
