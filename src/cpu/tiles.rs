@@ -127,8 +127,11 @@ where
     C: FnMut(u32) -> Option<usize>,
 {
     use rayon::prelude::*;
-    // At most a few chunks per worker: each holds `K` counts per tile.
-    let chunk = BIN_CHUNK.max(
+    // At most a few chunks per worker, and none shorter than its `K`
+    // counts per tile: the counts then take no more than a word per entry
+    // of `order` (a large frame of few triangles on many workers bins in
+    // fewer chunks).
+    let chunk = BIN_CHUNK.max(K * n_tiles).max(
         order
             .len()
             .div_ceil(4 * rayon::current_num_threads().max(1)),
