@@ -77,12 +77,6 @@ impl Bins {
     pub fn tiles(&self) -> usize {
         self.starts.len().saturating_sub(1)
     }
-
-    /// Entries over all tiles (a screen triangle counts once per tile it
-    /// is binned to).
-    pub fn entries(&self) -> usize {
-        self.items.len()
-    }
 }
 
 impl std::ops::Index<usize> for Bins {
@@ -127,6 +121,8 @@ where
     C: FnMut(u32) -> Option<usize>,
 {
     use rayon::prelude::*;
+    // A chunk notes each entry's set in a byte (`u8::MAX`: none).
+    const { assert!(K < u8::MAX as usize) };
     // At most a few chunks per worker, and none shorter than its `K`
     // counts per tile: the counts then take no more than a word per entry
     // of `order` (a large frame of few triangles on many workers bins in
