@@ -270,29 +270,14 @@ fn fp16_overflow_is_reported(b: Backend) {
 /// Σ w·a rounds to 0. The count says so; the pixel shows the base through
 /// the revealage (its translucent colour lost).
 fn fp16_underflow_is_reported(b: Backend) {
-    let s = layers(3, -500.0, 1e-3, 0.8);
-    let base = [0.2, 0.4, 0.6, 1.0];
-    let o = oit::RenderOptions {
-        background: base,
-        ..opts(wboit(WboitWeight::Eq9, true), W, H)
-    };
-    let f = render_on(b, &s, &o);
-    assert_eq!(f.stats.underflow_pixels, u64::from(W * H), "{}", b.name());
-    assert_eq!(f.stats.saturated_pixels, 0);
-    assert_eq!(f.count_invalid(), 0);
-    // Base times the revealage (1 - 1e-3)^3, rounded in half: within 1e-3.
-    for (got, b) in f.pixels[0].iter().zip(&base[..3]) {
-        let expect = b * (1.0f32 - 1e-3).powi(3);
-        assert!((got - expect).abs() < 1e-3, "{:?}", f.pixels[0]);
-    }
-    let full = render_on(
-        b,
-        &s,
-        &oit::RenderOptions {
-            strategy: wboit(WboitWeight::Eq9, false),
-            ..o
-        },
+    let (half, full) = far_faint_layers(b, Vec3::ZERO);
+    assert_eq!(
+        half.stats.underflow_pixels,
+        u64::from(W * H),
+        "{}",
+        b.name()
     );
+    assert_eq!(half.stats.saturated_pixels, 0);
     assert_eq!(full.stats.underflow_pixels, 0);
 }
 
@@ -303,23 +288,37 @@ fn fp16_underflow_is_reported(b: Backend) {
 /// lost, counted) and shows the base through the revealage. In fp32
 /// nothing is guarded.
 fn fp16_guard_is_counted(b: Backend) {
+    let (half, full) = far_faint_layers(b, Vec3::splat(1000.0));
+    assert_eq!(half.stats.guarded_pixels, u64::from(W * H), "{}", b.name());
+    assert_eq!(
+        half.stats.underflow_pixels,
+        u64::from(W * H),
+        "{}",
+        b.name()
+    );
+    assert_eq!(full.stats.guarded_pixels, 0);
+}
+
+/// Three grey layers at z = 500 of opacity 1e-3 and emission `emissive`
+/// over a coloured base, rendered with eq. 9 in fp16 and in fp32. Checks
+/// what both cases above share: the fp16 frame is finite and every pixel
+/// is the base times the revealage (1 - 1e-3)^3, rounded in half (within
+/// 1e-3), its translucent colour lost.
+fn far_faint_layers(b: Backend, emissive: Vec3) -> (Frame, Frame) {
     let mut s = layers(3, -500.0, 1e-3, 0.8);
     for m in &mut s.materials {
-        m.emissive = Vec3::splat(1000.0);
+        m.emissive = emissive;
     }
     let base = [0.2, 0.4, 0.6, 1.0];
     let o = oit::RenderOptions {
         background: base,
         ..opts(wboit(WboitWeight::Eq9, true), W, H)
     };
-    let f = render_on(b, &s, &o);
-    assert_eq!(f.stats.guarded_pixels, u64::from(W * H), "{}", b.name());
-    assert_eq!(f.stats.underflow_pixels, u64::from(W * H), "{}", b.name());
-    assert_eq!(f.count_invalid(), 0);
-    for (got, b) in f.pixels[0].iter().zip(&base[..3]) {
-        // As in the underflow case: the base times (1 - 1e-3)^3 in half.
+    let half = render_on(b, &s, &o);
+    assert_eq!(half.count_invalid(), 0);
+    for (got, b) in half.pixels[0].iter().zip(&base[..3]) {
         let expect = b * (1.0f32 - 1e-3).powi(3);
-        assert!((got - expect).abs() < 1e-3, "{:?}", f.pixels[0]);
+        assert!((got - expect).abs() < 1e-3, "{:?}", half.pixels[0]);
     }
     let full = render_on(
         b,
@@ -329,7 +328,7 @@ fn fp16_guard_is_counted(b: Backend) {
             ..o
         },
     );
-    assert_eq!(full.stats.guarded_pixels, 0);
+    (half, full)
 }
 
 /// The strategy's stats: one pass, the fragments the A-buffer counts, and
