@@ -522,3 +522,82 @@ mod scenes {
         coplanar_layers_tie_break_identically,
     );
 }
+
+/// The CPU's peeling passes skip triangles they can prove irrelevant
+/// (`cpu::peel`: the per-block cull, and within a pass the triangles behind
+/// every nearest key so far, which only starts after 128 triangles of a
+/// tile's list): on tiles crowded with hundreds of small overlapping
+/// triangles, peeling, dual peeling and the hybrid must still be exact, and
+/// `peel:K` must count as left out exactly the fragments behind each
+/// pixel's K-th, as the depth-complexity histogram of `analyze` (counted
+/// without peeling) says.
+#[test]
+fn peeling_a_crowded_tile_is_exact_and_counts_what_it_leaves() {
+    let (w, h) = (40, 40);
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    let mut r = 0x853c_49e6_748f_ea9bu64;
+    let mut unit = || {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        (r >> 40) as f32 / (1u64 << 24) as f32
+    };
+    for _ in 0..900 {
+        let (cx, cy, z) = (unit() * 2.0 - 1.0, unit() * 2.0 - 1.0, -1.2 - 1.6 * unit());
+        let p = [(); 3].map(|_| {
+            let (x, y) = (cx + (unit() - 0.5) * 0.8, cy + (unit() - 0.5) * 0.8);
+            Vec3::new(x * -z, y * -z, z + (unit() - 0.5) * 0.2)
+        });
+        let color = Vec3::new(unit(), unit(), unit());
+        push_triangle(&mut s, p, unlit(color, 0.05 + 0.3 * unit()));
+    }
+    let frame = |st: Strategy| render_on(Backend::Cpu, &s, &opts(st, w, h));
+    let a = frame(Strategy::ABuffer);
+    let dc = oit::pipeline::analysis::analyze(&s, &opts(Strategy::ABuffer, w, h))
+        .unwrap()
+        .depth_complexity;
+    // Crowded: the skip within a pass has triangles to skip.
+    assert!(
+        dc.max >= 20 && a.stats.fragments > 10_000,
+        "{} {}",
+        dc.max,
+        a.stats.fragments
+    );
+    let p = frame(Strategy::Peel { max_layers: None });
+    assert!(a.pixels == p.pixels, "peel: max diff {}", max_diff(&a, &p));
+    assert_eq!(
+        (p.stats.fragments, p.stats.layers, p.stats.left_out),
+        (a.stats.fragments, dc.max, 0)
+    );
+    for k in [1, 5, 17] {
+        let p = frame(Strategy::Peel {
+            max_layers: Some(k),
+        });
+        let behind: u64 = dc
+            .histogram
+            .iter()
+            .enumerate()
+            .map(|(j, &px)| px * (j as u64).saturating_sub(u64::from(k)))
+            .sum();
+        assert_eq!(p.stats.left_out, behind, "peel:{k}");
+        assert_eq!(p.stats.layers, k.min(dc.max), "peel:{k}");
+        let hy = frame(Strategy::Hybrid { k });
+        assert_eq!(hy.stats.overflow, behind, "hybrid:{k}");
+    }
+    // Dual peeling rounds the back half differently: an ulp of 1 per layer
+    // plus one for the join (tests/dualhybrid.rs), but takes every fragment.
+    let d = frame(Strategy::DualPeel);
+    assert_eq!(
+        (d.stats.fragments, d.stats.layers),
+        (a.stats.fragments, dc.max)
+    );
+    let bound = (dc.max + 1) as f32 * f32::EPSILON;
+    assert!(
+        max_diff(&a, &d) <= bound,
+        "dualpeel: max diff {}",
+        max_diff(&a, &d)
+    );
+}

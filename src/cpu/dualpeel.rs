@@ -16,7 +16,7 @@
 //! peeling's, not counted there either (it becomes the frame).
 
 use super::opaque::OpaqueTile;
-use super::peel::max_key;
+use super::peel::Blocks;
 use super::setup::Prepared;
 use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
@@ -51,19 +51,26 @@ pub fn dualpeel_tile(
     let mut near_todo: Vec<(u32, u32)> = Vec::new();
     let mut far_todo: Vec<(u32, u32)> = Vec::new();
     let id = |k: u64| (k & 0xffff_ffff) as u32;
+    // A pixel is done once a pass finds no candidate there (its range no
+    // longer changes).
+    let mut done = vec![false; n];
+    let mut blocks = Blocks::new(tile);
+    let mut live = list.to_vec();
     while !list.is_empty() {
         nearest.fill(u64::MAX);
         farthest.fill(0);
         passes += 1;
         let mut candidates = 0u64;
-        // Depth-bounds cull, as peeling's: a triangle entirely in front of
-        // every pixel's front bound has nothing left to peel.
-        let min_front = front.iter().copied().min().unwrap_or(FIRST_FRONT);
-        for &s in list {
+        // Depth-bounds cull per block, as peeling's (`Blocks`): a pixel's
+        // candidates lie in [front, min(back, opaque)), a range that only
+        // shrinks, so a triangle outside it in every block it meets leaves
+        // the list for good.
+        blocks.refresh(tile, |i| {
+            (!done[i]).then(|| (front[i], back[i].min(opaque.keys[i])))
+        });
+        live.retain(|&s| !blocks.culls(tile, &prep.subs[s as usize]));
+        for &s in &live {
             let sub = &prep.subs[s as usize];
-            if max_key(sub) < min_front {
-                continue;
-            }
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);
@@ -79,6 +86,7 @@ pub fn dualpeel_tile(
         for i in 0..n {
             let (near, far) = (nearest[i], farthest[i]);
             if near == u64::MAX {
+                done[i] = true;
                 continue;
             }
             peeled += 1;

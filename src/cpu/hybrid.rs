@@ -12,7 +12,7 @@
 //! is the overflow map.
 
 use super::opaque::OpaqueTile;
-use super::peel::{max_key, peel_layers};
+use super::peel::peel_layers;
 use super::setup::Prepared;
 use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
@@ -42,7 +42,6 @@ pub fn hybrid_tile(
     let mut passes = if list.is_empty() { 0 } else { p.passes };
     if p.left_out > 0 {
         passes += 1;
-        let min_bound = p.bound.iter().copied().min().unwrap_or(0);
         // The tail's fragments, gathered in raster order over the list and
         // shaded by triangle (`shade_by_triangle`), in runs of whole
         // triangles: each pixel's still reach its sums in list order, the
@@ -52,11 +51,10 @@ pub fn hybrid_tile(
             shade_by_triangle(prep, tile, todo, params, |_, i, f| tails[i].add(f));
             todo.clear();
         };
-        for &s in list {
+        // Only the triangles peeling's block cull kept (`Peeled::live`, in
+        // list order) can have a fragment behind a pixel's K-th layer.
+        for &s in &p.live {
             let sub = &prep.subs[s as usize];
-            if max_key(sub) < min_bound {
-                continue;
-            }
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);

@@ -10,7 +10,7 @@
 //! 16 bytes per pixel.
 
 use super::opaque::OpaqueTile;
-use super::setup::Prepared;
+use super::setup::{Prepared, SubTri};
 use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
@@ -58,9 +58,20 @@ pub struct Peeled {
     pub left_out: u64,
     /// Rasterization passes run (a last pass that peels nothing included).
     pub passes: u32,
+    /// The triangles of the tile's list that can still give a pixel a
+    /// candidate, in list order (the rest culled by `Blocks`).
+    pub live: Vec<u32>,
 }
 
 /// Peels up to `max_layers` layers of one tile (until done with `None`).
+///
+/// Each pass visits fewer triangles than the last, exactly (every cull
+/// below is proven, so each pass finds the nearest candidates, and counts
+/// the candidates, that a pass over the whole list would): a triangle leaves
+/// the tile's list once it can give no pixel a candidate again (`Blocks`,
+/// and a pass in which it had none), and within a pass, visited in order of
+/// their least key, a triangle behind every pixel's nearest candidate so
+/// far in the blocks it meets is passed over (`behind`).
 pub fn peel_layers(
     prep: &Prepared,
     tile: &Tile,
@@ -74,25 +85,59 @@ pub fn peel_layers(
     let mut bound = vec![FIRST_BOUND; n];
     let mut nearest = vec![u64::MAX; n];
     let mut acc = vec![Accum::CLEAR; n];
+    // A pixel is done once a pass finds no candidate there: its bound no
+    // longer moves, so no later pass can find one either.
+    let mut done = vec![false; n];
+    let mut blocks = Blocks::new(tile);
+    let mut near_max = vec![u64::MAX; blocks.lo.len()];
+    // Positions in `list`, in order of the triangles' least keys.
+    let mut live: Vec<u32> = (0..list.len() as u32).collect();
+    live.sort_by_cached_key(|&p| min_key(&prep.subs[list[p as usize] as usize]));
     let mut todo: Vec<(u32, u32)> = Vec::new();
     let mut fragments = 0u64;
     let mut layers = 0u32;
     let mut left_out = 0u64;
+    // The first pass's candidates: every fragment in front of the opaque
+    // surface. Those of a later pass are the ones not peeled yet (a pixel's
+    // peeled keys are exactly its candidates below its bound), so only the
+    // first pass must visit every triangle to count them.
+    let mut total = 0u64;
     loop {
+        // Depth-bounds cull (as GPUs' hierarchical z), per block of the
+        // tile: a triangle entirely in front of every live pixel's bound, or
+        // at or behind every live pixel's opaque key, in each block its
+        // bounding box meets has no candidate in this pass nor in any later
+        // one (bounds only rise), and leaves the list.
+        blocks.refresh(tile, |i| (!done[i]).then(|| (bound[i], opaque.keys[i])));
+        live.retain(|&p| !blocks.culls(tile, &prep.subs[list[p as usize] as usize]));
         if max_layers.is_some_and(|k| layers >= k) {
             break;
         }
         nearest.fill(u64::MAX);
+        near_max.fill(u64::MAX);
         passes += 1;
+        let first = passes == 1;
         let mut candidates = 0u64;
-        // Depth-bounds cull (as GPUs' hierarchical z): a triangle entirely in
-        // front of every pixel's bound has no candidate in this pass.
-        let min_bound = bound.iter().copied().min().unwrap_or(FIRST_BOUND);
-        for &s in list {
+        let mut visited = 0u32;
+        // A triangle without a candidate in this pass has none in a later
+        // one either (a key below a pixel's bound stays below it, one at or
+        // behind the opaque key stays there): it leaves the list too.
+        live.retain(|&p| {
+            let s = list[p as usize];
             let sub = &prep.subs[s as usize];
-            if max_key(sub) < min_bound {
-                continue;
+            if !first {
+                // `near_max` is refreshed now and then: between refreshes
+                // it is stale, an upper bound of the nearest keys (they only
+                // fall), which keeps the test sound.
+                visited += 1;
+                if visited % NEAR_REFRESH == 0 {
+                    blocks.maxima(tile, &nearest, &mut near_max);
+                }
+                if blocks.behind(tile, sub, &near_max) {
+                    return true;
+                }
             }
+            let before = candidates;
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);
@@ -102,11 +147,17 @@ pub fn peel_layers(
                         nearest[i] = nearest[i].min(k);
                     }
                 });
+            candidates > before
+        });
+        if first {
+            total = candidates;
         }
+        let candidates = total - fragments;
         let mut peeled = 0u64;
         for i in 0..n {
             let k = nearest[i];
             if k == u64::MAX {
+                done[i] = true;
                 continue;
             }
             peeled += 1;
@@ -131,6 +182,7 @@ pub fn peel_layers(
             break;
         }
     }
+    live.sort_unstable();
     Peeled {
         bound,
         acc,
@@ -138,14 +190,289 @@ pub fn peel_layers(
         layers,
         left_out,
         passes,
+        live: live.iter().map(|&p| list[p as usize]).collect(),
+    }
+}
+
+/// Triangles a pass visits between refreshes of its per-block nearest
+/// maxima (`Blocks::maxima`, a scan of the tile).
+const NEAR_REFRESH: u32 = 128;
+
+/// Side of the square blocks [`Blocks`] keeps depth bounds for, in pixels.
+const BLOCK: u32 = 8;
+
+/// Per block of a tile, the range of keys that can still be a candidate
+/// somewhere in it: `lo`, the least front bound of its live pixels, and
+/// `hi`, the greatest back limit (the opaque key, or for dual peeling the
+/// back bound when nearer). A block without a live pixel has the empty
+/// range `lo = u64::MAX`, `hi = 0`.
+pub(crate) struct Blocks {
+    cols: u32,
+    lo: Vec<u64>,
+    hi: Vec<u64>,
+}
+
+impl Blocks {
+    /// Blocks covering `tile`, every one empty until [`Blocks::refresh`].
+    pub(crate) fn new(tile: &Tile) -> Blocks {
+        let cols = tile.width().div_ceil(BLOCK);
+        let count = (cols * tile.height().div_ceil(BLOCK)) as usize;
+        Blocks {
+            cols,
+            lo: vec![u64::MAX; count],
+            hi: vec![0; count],
+        }
+    }
+
+    /// Recomputes every block from its pixels: `range(i)` is pixel `i`'s
+    /// candidate range `[lo, hi)`, or `None` for a pixel with no candidate
+    /// left.
+    pub(crate) fn refresh(&mut self, tile: &Tile, range: impl Fn(usize) -> Option<(u64, u64)>) {
+        self.lo.fill(u64::MAX);
+        self.hi.fill(0);
+        let w = tile.width();
+        for ly in 0..tile.height() {
+            let row = (ly / BLOCK * self.cols) as usize;
+            for lx in 0..w {
+                if let Some((lo, hi)) = range((ly * w + lx) as usize) {
+                    let b = row + (lx / BLOCK) as usize;
+                    self.lo[b] = self.lo[b].min(lo);
+                    self.hi[b] = self.hi[b].max(hi);
+                }
+            }
+        }
+    }
+
+    /// Per block, the greatest of `keys` (per pixel of `tile`) over its
+    /// pixels, into `out`.
+    pub(crate) fn maxima(&self, tile: &Tile, keys: &[u64], out: &mut [u64]) {
+        out.fill(0);
+        let w = tile.width() as usize;
+        for (ly, row) in keys.chunks_exact(w).enumerate() {
+            let first = ly / BLOCK as usize * self.cols as usize;
+            for (c, run) in row.chunks(BLOCK as usize).enumerate() {
+                let m = run.iter().copied().max().unwrap_or(0);
+                out[first + c] = out[first + c].max(m);
+            }
+        }
+    }
+
+    /// Whether `sub`'s least key lies behind `near[b]` in every block `b`
+    /// its bounding box meets (`near` an upper bound of a pass's nearest
+    /// keys): then it cannot lower any pixel's nearest key.
+    pub(crate) fn behind(&self, tile: &Tile, sub: &SubTri, near: &[u64]) -> bool {
+        let t = &sub.tri;
+        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
+        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
+        if x0 > x1 || y0 > y1 {
+            return true;
+        }
+        let kmin = min_key(sub);
+        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
+            let row = by * self.cols;
+            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
+                if kmin <= near[(row + bx) as usize] {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Whether no pixel of `tile` can take a candidate from `sub`: in every
+    /// block its bounding box meets, its keys lie outside the block's range.
+    pub(crate) fn culls(&self, tile: &Tile, sub: &SubTri) -> bool {
+        let t = &sub.tri;
+        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
+        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
+        if x0 > x1 || y0 > y1 {
+            return true;
+        }
+        let (kmin, kmax) = (min_key(sub), max_key(sub));
+        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
+            let row = by * self.cols;
+            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
+                let b = (row + bx) as usize;
+                if kmax >= self.lo[b] && kmin < self.hi[b] {
+                    return false;
+                }
+            }
+        }
+        true
     }
 }
 
 /// An upper bound of the keys a screen triangle can produce: its largest
-/// vertex depth plus 8 ulps (interpolated depth rounds by a few ulps above
-/// the vertex range), with the largest id.
+/// vertex depth plus 8 ulps, with the largest id. The interpolated depth
+/// (`depth_at`) is a dot product of three non-negative f32 weights (each
+/// rounded from f64 weights that sum to 1) with the vertex depths: its
+/// relative error is below 4 * 2^-24, under 4 ulps of the largest depth.
 #[inline]
-pub(crate) fn max_key(sub: &super::setup::SubTri) -> u64 {
+pub(crate) fn max_key(sub: &SubTri) -> u64 {
     let z = sub.z[0].max(sub.z[1]).max(sub.z[2]);
     sort_key(f32::from_bits(z.to_bits() + 8), u32::MAX)
+}
+
+/// A lower bound of the keys a screen triangle can produce: its least
+/// vertex depth less 16 ulps (the error bound of [`max_key`] below it, 7 *
+/// 2^-24 relative, is under 7 ulps of the least depth, or 14 of the binade
+/// below), with id 0; 0 for a depth at or below 0 (`depth_at` clamps there).
+#[inline]
+pub(crate) fn min_key(sub: &SubTri) -> u64 {
+    let z = sub.z[0].min(sub.z[1]).min(sub.z[2]);
+    if z.is_nan() || z <= 0.0 {
+        return 0;
+    }
+    sort_key(f32::from_bits(z.to_bits().saturating_sub(16)), 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::raster::{snap, ScreenTri};
+    use glam::Vec3;
+
+    /// A small xorshift: the cases are reproducible without a seed file.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn unit(&mut self) -> f32 {
+            (self.next() >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn below(&mut self, n: u32) -> u32 {
+            (self.next() % u64::from(n)) as u32
+        }
+    }
+
+    const SIZE: u32 = 48;
+
+    /// Vertex depths of the kinds that stress the bounds: anywhere in [0,
+    /// 1], equal (a flat triangle, where the bounds are tightest), a few
+    /// ulps either side of a binade edge (0.5), tiny, and 0 or 1 exactly.
+    fn depths(r: &mut Rng) -> [f32; 3] {
+        let near_half = |r: &mut Rng| f32::from_bits(0.5f32.to_bits() - 8 + r.below(16));
+        match r.below(6) {
+            0 => [r.unit(), r.unit(), r.unit()],
+            1 => [r.unit(); 3].map(|z| z.max(1e-3)),
+            2 => [near_half(r), near_half(r), near_half(r)],
+            3 => [1e-30, 1e-20, 1e-10].map(|z| z * (1.0 + r.unit())),
+            4 => [0.0, 1.0, r.unit()],
+            _ => [f32::from_bits(1.0f32.to_bits() - r.below(4)); 3],
+        }
+    }
+
+    /// A random screen triangle over a `SIZE` square viewport, a little
+    /// beyond it at times, or `None` when degenerate.
+    fn triangle(r: &mut Rng) -> Option<SubTri> {
+        let scale = if r.below(2) == 0 {
+            12.0
+        } else {
+            SIZE as f32 + 8.0
+        };
+        let (cx, cy) = (r.unit() * SIZE as f32, r.unit() * SIZE as f32);
+        let p = [(); 3].map(|_| (cx + (r.unit() - 0.5) * scale, cy + (r.unit() - 0.5) * scale));
+        let (tri, _, _) = ScreenTri::new(p.map(|v| snap(v.0)), p.map(|v| snap(v.1)), SIZE, SIZE)?;
+        Some(SubTri {
+            tri,
+            prim: 7,
+            z: depths(r),
+            inv_w: [1.0; 3],
+            lambda: [Vec3::X, Vec3::Y, Vec3::Z],
+        })
+    }
+
+    #[test]
+    fn every_key_lies_between_min_key_and_max_key() {
+        let mut r = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut fragments = 0u64;
+        for case in 0..4000 {
+            let Some(sub) = triangle(&mut r) else {
+                continue;
+            };
+            let (lo, hi) = (min_key(&sub), max_key(&sub));
+            sub.tri.raster(0, 0, SIZE - 1, SIZE - 1, |x, y, e| {
+                fragments += 1;
+                let k = sort_key(depth_at(&sub, e), sub.prim);
+                assert!(
+                    lo <= k && k <= hi,
+                    "case {case} ({x}, {y}): z {:?}, depth {}, bounds {} {}",
+                    sub.z,
+                    depth_at(&sub, e),
+                    f32::from_bits((lo >> 32) as u32),
+                    f32::from_bits((hi >> 32) as u32),
+                );
+            });
+        }
+        // Not vacuous: the triangles cover pixels.
+        assert!(fragments > 100_000, "{fragments}");
+    }
+
+    #[test]
+    fn a_culled_triangle_gives_no_pixel_a_candidate() {
+        let mut r = Rng(0x2545_f491_4f6c_dd1d);
+        let (mut culled, mut cases) = (0, 0);
+        for case in 0..4000 {
+            let Some(sub) = triangle(&mut r) else {
+                continue;
+            };
+            cases += 1;
+            // A tile of the viewport, not always whole blocks.
+            let (x0, y0) = (r.below(SIZE / 2), r.below(SIZE / 2));
+            let tile = Tile {
+                index: 0,
+                x0,
+                y0,
+                x1: (x0 + 4 + r.below(28)).min(SIZE - 1),
+                y1: (y0 + 4 + r.below(28)).min(SIZE - 1),
+            };
+            // Per pixel a candidate range [lo, hi) around the triangle's
+            // own keys, varying smoothly across the tile (as peeling's
+            // bounds do), some pixels done.
+            let (kmin, kmax) = (min_key(&sub), max_key(&sub));
+            let span = (kmax - kmin).max(1 << 32);
+            let (base, slope) = (r.next() % (3 * span), r.next() % (span / 8 + 1));
+            let (far, done) = (r.below(3), r.below(4));
+            let range = |x: u32, y: u32| -> Option<(u64, u64)> {
+                if (x * 7 + y * 13) % 4 < done % 4 && done > 1 {
+                    return None;
+                }
+                let lo = (kmin + base).saturating_sub(span) + slope * u64::from(x + y) / 8;
+                let hi = match far {
+                    0 => u64::MAX,
+                    1 => lo + span / 2,
+                    _ => kmin.saturating_sub(span / 4) + slope * u64::from(x) / 8,
+                };
+                Some((lo, hi))
+            };
+            let mut blocks = Blocks::new(&tile);
+            blocks.refresh(&tile, |i| {
+                let (x, y) = (i as u32 % tile.width(), i as u32 / tile.width());
+                range(tile.x0 + x, tile.y0 + y)
+            });
+            if !blocks.culls(&tile, &sub) {
+                continue;
+            }
+            culled += 1;
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let k = sort_key(depth_at(&sub, e), sub.prim);
+                    if let Some((lo, hi)) = range(x, y) {
+                        assert!(
+                            !(lo <= k && k < hi),
+                            "case {case}: culled, but ({x}, {y}) has key {k} in [{lo}, {hi})"
+                        );
+                    }
+                });
+        }
+        // Not vacuous: some triangles are culled, not all.
+        assert!(
+            culled * 10 > cases && culled * 10 < cases * 9,
+            "{culled} of {cases}"
+        );
+    }
 }

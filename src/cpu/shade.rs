@@ -418,8 +418,24 @@ pub fn shade_by_triangle(
     mut f: impl FnMut(u32, usize, &Fragment),
 ) {
     items.sort_unstable();
+    let mut colours = ConstantColours::default();
     for run in items.chunk_by(|a, b| a.0 == b.0) {
         let sub = &prep.subs[run[0].0 as usize];
+        // A constant colour is worked out once per run, not per fragment
+        // (what `shade` gives: that colour and the depth).
+        if let Some((color, opacity)) = colours.get(prep, sub, params) {
+            for &(_, i) in run {
+                let (x, y) = (tile.x0 + i % tile.width(), tile.y0 + i / tile.width());
+                let frag = Fragment {
+                    color,
+                    opacity,
+                    depth: depth_at(sub, sub.tri.edges_at(x, y)),
+                    prim: sub.prim,
+                };
+                f(run[0].0, i as usize, &frag);
+            }
+            continue;
+        }
         for batch in run.chunks(LANES) {
             let mut at = [(0u32, 0u32); LANES];
             for (a, &(_, i)) in at.iter_mut().zip(batch) {
