@@ -16,7 +16,7 @@
 //! peeling's, not counted there either (it becomes the frame).
 
 use super::opaque::OpaqueTile;
-use super::peel::Blocks;
+use super::peel::{min_key, Blocks, Cull, NEAR_REFRESH};
 use super::setup::Prepared;
 use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
@@ -35,6 +35,19 @@ pub fn dualpeel_tile(
     opaque: &OpaqueTile,
     params: ShadeParams,
 ) -> TileOut {
+    dualpeel_with(prep, tile, list, opaque, params, Cull::Proven)
+}
+
+/// [`dualpeel_tile`], culling as `cull` says.
+pub(crate) fn dualpeel_with(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+    cull: Cull,
+) -> TileOut {
+    let culls = cull == Cull::Proven;
     let n = tile.len();
     let mut front = vec![FIRST_FRONT; n];
     let mut back = vec![FIRST_BACK; n];
@@ -55,22 +68,62 @@ pub fn dualpeel_tile(
     // longer changes).
     let mut done = vec![false; n];
     let mut blocks = Blocks::new(tile);
+    let (mut near_max, mut far_min) = (blocks.empty_keys(), blocks.empty_keys());
+    // The triangles from both ends of the order of least keys inwards: the
+    // nearest and the farthest keys of a pass settle first, so that the
+    // triangles in between can be passed over (`Blocks::between`).
     let mut live = list.to_vec();
+    live.sort_by_cached_key(|&s| min_key(&prep.subs[s as usize]));
+    let live_len = live.len();
+    let mut live: Vec<u32> = (0..live_len)
+        .map(|j| {
+            if j % 2 == 0 {
+                live[j / 2]
+            } else {
+                live[live_len - 1 - j / 2]
+            }
+        })
+        .collect();
+    // As peeling's: the first pass counts every candidate, a later pass's
+    // are the ones not peeled yet.
+    let mut total = 0u64;
     while !list.is_empty() {
         nearest.fill(u64::MAX);
         farthest.fill(0);
+        near_max.fill(u64::MAX);
+        far_min.fill(0);
         passes += 1;
+        let first = passes == 1;
         let mut candidates = 0u64;
+        let mut visited = 0u32;
         // Depth-bounds cull per block, as peeling's (`Blocks`): a pixel's
         // candidates lie in [front, min(back, opaque)), a range that only
         // shrinks, so a triangle outside it in every block it meets leaves
         // the list for good.
-        blocks.refresh(tile, |i| {
-            (!done[i]).then(|| (front[i], back[i].min(opaque.keys[i])))
-        });
-        live.retain(|&s| !blocks.culls(tile, &prep.subs[s as usize]));
-        for &s in &live {
+        if culls {
+            blocks.refresh(tile, |i| {
+                (!done[i]).then(|| (front[i], back[i].min(opaque.keys[i])))
+            });
+            live.retain(|&s| !blocks.culls(tile, &prep.subs[s as usize]));
+        }
+        // A triangle without a candidate in this pass has none later (the
+        // range only shrinks); one whose keys all lie between every pixel's
+        // nearest and farthest so far, in the blocks it meets, changes
+        // neither this pass (the maxima and minima are refreshed now and
+        // then: stale, they bound the true ones from the safe side).
+        live.retain(|&s| {
             let sub = &prep.subs[s as usize];
+            if culls && !first {
+                visited += 1;
+                if visited % NEAR_REFRESH == 0 {
+                    blocks.maxima(tile, &nearest, &mut near_max);
+                    blocks.minima(tile, &farthest, &mut far_min);
+                }
+                if blocks.between(tile, sub, &near_max, &far_min) {
+                    return true;
+                }
+            }
+            let before = candidates;
             sub.tri
                 .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
                     let i = tile.local(x, y);
@@ -81,7 +134,12 @@ pub fn dualpeel_tile(
                         farthest[i] = farthest[i].max(k);
                     }
                 });
+            candidates > before || !culls
+        });
+        if first {
+            total = candidates;
         }
+        let candidates = if culls { total - fragments } else { candidates };
         let mut peeled = 0u64;
         for i in 0..n {
             let (near, far) = (nearest[i], farthest[i]);
@@ -131,5 +189,31 @@ pub fn dualpeel_tile(
         passes,
         left_out: 0,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::peel::tests::{each_tile, CROWDED};
+
+    #[test]
+    fn the_culls_change_nothing_dual_peeling_gives() {
+        for preset in CROWDED {
+            each_tile(preset, 96, 80, |prep, tile, list, o, params| {
+                let a = dualpeel_with(prep, tile, list, o, params, Cull::Proven);
+                let b = dualpeel_with(prep, tile, list, o, params, Cull::Nothing);
+                let bits = |t: &TileOut| -> Vec<[u32; 4]> {
+                    t.pixels.iter().map(|p| p.map(f32::to_bits)).collect()
+                };
+                let what = format!("{preset} tile {}", tile.index);
+                assert!(bits(&a) == bits(&b), "{what}: pixels");
+                assert_eq!(
+                    (a.fragments, a.layers, a.passes),
+                    (b.fragments, b.layers, b.passes),
+                    "{what}"
+                );
+            });
+        }
     }
 }

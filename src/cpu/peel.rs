@@ -80,6 +80,32 @@ pub fn peel_layers(
     params: ShadeParams,
     max_layers: Option<u32>,
 ) -> Peeled {
+    peel_passes(prep, tile, list, opaque, params, max_layers, Cull::Proven)
+}
+
+/// Whether peeling passes skip what they prove irrelevant, or rasterize
+/// the whole list every pass (the plain algorithm: what the tests hold the
+/// culls to, bit for bit).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum Cull {
+    /// Every cull of `peel_layers` and `dualpeel_tile`.
+    Proven,
+    /// None.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Nothing,
+}
+
+/// [`peel_layers`], culling as `cull` says.
+pub(crate) fn peel_passes(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+    max_layers: Option<u32>,
+    cull: Cull,
+) -> Peeled {
+    let culls = cull == Cull::Proven;
     let n = tile.len();
     let mut passes = 0u32;
     let mut bound = vec![FIRST_BOUND; n];
@@ -89,7 +115,7 @@ pub fn peel_layers(
     // longer moves, so no later pass can find one either.
     let mut done = vec![false; n];
     let mut blocks = Blocks::new(tile);
-    let mut near_max = vec![u64::MAX; blocks.lo.len()];
+    let mut near_max = blocks.empty_keys();
     // Positions in `list`, in order of the triangles' least keys.
     let mut live: Vec<u32> = (0..list.len() as u32).collect();
     live.sort_by_cached_key(|&p| min_key(&prep.subs[list[p as usize] as usize]));
@@ -108,8 +134,10 @@ pub fn peel_layers(
         // at or behind every live pixel's opaque key, in each block its
         // bounding box meets has no candidate in this pass nor in any later
         // one (bounds only rise), and leaves the list.
-        blocks.refresh(tile, |i| (!done[i]).then(|| (bound[i], opaque.keys[i])));
-        live.retain(|&p| !blocks.culls(tile, &prep.subs[list[p as usize] as usize]));
+        if culls {
+            blocks.refresh(tile, |i| (!done[i]).then(|| (bound[i], opaque.keys[i])));
+            live.retain(|&p| !blocks.culls(tile, &prep.subs[list[p as usize] as usize]));
+        }
         if max_layers.is_some_and(|k| layers >= k) {
             break;
         }
@@ -125,7 +153,7 @@ pub fn peel_layers(
         live.retain(|&p| {
             let s = list[p as usize];
             let sub = &prep.subs[s as usize];
-            if !first {
+            if culls && !first {
                 // `near_max` is refreshed now and then: between refreshes
                 // it is stale, an upper bound of the nearest keys (they only
                 // fall), which keeps the test sound.
@@ -147,12 +175,13 @@ pub fn peel_layers(
                         nearest[i] = nearest[i].min(k);
                     }
                 });
-            candidates > before
+            candidates > before || !culls
         });
         if first {
             total = candidates;
         }
-        let candidates = total - fragments;
+        // (Without culls every triangle was visited: count them as counted.)
+        let candidates = if culls { total - fragments } else { candidates };
         let mut peeled = 0u64;
         for i in 0..n {
             let k = nearest[i];
@@ -196,7 +225,7 @@ pub fn peel_layers(
 
 /// Triangles a pass visits between refreshes of its per-block nearest
 /// maxima (`Blocks::maxima`, a scan of the tile).
-const NEAR_REFRESH: u32 = 128;
+pub(crate) const NEAR_REFRESH: u32 = 128;
 
 /// Side of the square blocks [`Blocks`] keeps depth bounds for, in pixels.
 const BLOCK: u32 = 8;
@@ -241,6 +270,49 @@ impl Blocks {
                 }
             }
         }
+    }
+
+    /// A key per block (for [`Blocks::maxima`] and [`Blocks::minima`]).
+    pub(crate) fn empty_keys(&self) -> Vec<u64> {
+        vec![0; self.lo.len()]
+    }
+
+    /// Per block, the least of `keys` (per pixel of `tile`) over its
+    /// pixels, into `out`.
+    pub(crate) fn minima(&self, tile: &Tile, keys: &[u64], out: &mut [u64]) {
+        out.fill(u64::MAX);
+        let w = tile.width() as usize;
+        for (ly, row) in keys.chunks_exact(w).enumerate() {
+            let first = ly / BLOCK as usize * self.cols as usize;
+            for (c, run) in row.chunks(BLOCK as usize).enumerate() {
+                let m = run.iter().copied().min().unwrap_or(u64::MAX);
+                out[first + c] = out[first + c].min(m);
+            }
+        }
+    }
+
+    /// Whether `sub`'s keys lie strictly between `near[b]` and `far[b]` in
+    /// every block `b` its bounding box meets (`near` an upper bound of a
+    /// pass's nearest keys, `far` a lower bound of its farthest): then it
+    /// can lower no pixel's nearest key and raise no farthest.
+    pub(crate) fn between(&self, tile: &Tile, sub: &SubTri, near: &[u64], far: &[u64]) -> bool {
+        let t = &sub.tri;
+        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
+        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
+        if x0 > x1 || y0 > y1 {
+            return true;
+        }
+        let (kmin, kmax) = (min_key(sub), max_key(sub));
+        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
+            let row = by * self.cols;
+            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
+                let b = (row + bx) as usize;
+                if kmin <= near[b] || kmax >= far[b] {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Per block, the greatest of `keys` (per pixel of `tile`) over its
@@ -327,7 +399,7 @@ pub(crate) fn min_key(sub: &SubTri) -> u64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::cpu::raster::{snap, ScreenTri};
     use glam::Vec3;
@@ -384,6 +456,77 @@ mod tests {
             inv_w: [1.0; 3],
             lambda: [Vec3::X, Vec3::Y, Vec3::Z],
         })
+    }
+
+    /// Calls `f` with every tile of `preset` at `w x h`, its translucent
+    /// list and its opaque tile, as the CPU driver would.
+    pub(crate) fn each_tile(
+        preset: &str,
+        w: u32,
+        h: u32,
+        mut f: impl FnMut(&Prepared, &Tile, &[u32], &OpaqueTile, ShadeParams),
+    ) {
+        use crate::cpu::{opaque::opaque_tile, tiles};
+        let scene = crate::scene::presets::build(preset).unwrap();
+        let prep = Prepared::new(&scene, w, h, None);
+        let params = ShadeParams {
+            opacity: crate::OpacityModel::Exact,
+            grazing: false,
+        };
+        let (tiles_x, grid) = tiles::grid(w, h);
+        let [opaque, translucent] = tiles::bin_opaque_translucent(&prep, tiles_x, grid.len());
+        for t in &grid {
+            let o = opaque_tile(&prep, t, &opaque[t.index], params, [0.1, 0.2, 0.3, 1.0]);
+            f(&prep, t, &translucent[t.index], &o, params);
+        }
+    }
+
+    /// Scenes whose tiles hold hundreds of triangles (the skip within a
+    /// pass starts after `NEAR_REFRESH`), opaque surfaces among them
+    /// (`foliage`, `shading`), coplanar layers and a deep stack.
+    pub(crate) const CROWDED: [&str; 6] = [
+        "spheres",
+        "foliage",
+        "smoke:particles=250",
+        "coplanar",
+        "deep:layers=160",
+        "shading",
+    ];
+
+    #[test]
+    fn the_culls_change_nothing_peeling_gives() {
+        let (mut tiles, mut culled) = (0, 0);
+        for preset in CROWDED {
+            each_tile(preset, 96, 80, |prep, tile, list, o, params| {
+                for k in [None, Some(1), Some(3), Some(8)] {
+                    let a = peel_passes(prep, tile, list, o, params, k, Cull::Proven);
+                    let b = peel_passes(prep, tile, list, o, params, k, Cull::Nothing);
+                    let bits = |p: &Peeled| -> Vec<[u32; 6]> {
+                        p.acc
+                            .iter()
+                            .map(|a| {
+                                let (c, t) = (a.color, a.transmittance);
+                                [c.x, c.y, c.z, t.x, t.y, t.z].map(f32::to_bits)
+                            })
+                            .collect()
+                    };
+                    let what = format!("{preset} tile {} peel:{k:?}", tile.index);
+                    assert!(bits(&a) == bits(&b), "{what}: accumulators");
+                    assert_eq!(a.bound, b.bound, "{what}");
+                    assert_eq!(
+                        (a.fragments, a.layers, a.left_out, a.passes),
+                        (b.fragments, b.layers, b.left_out, b.passes),
+                        "{what}"
+                    );
+                    // The culled list keeps what the tail can need.
+                    assert!(b.live.len() == list.len() && a.live.iter().all(|s| list.contains(s)));
+                    tiles += 1;
+                    culled += usize::from(a.live.len() < list.len());
+                }
+            });
+        }
+        // Not vacuous: the culls removed triangles from most lists.
+        assert!(culled * 2 > tiles, "{culled} of {tiles}");
     }
 
     #[test]
