@@ -280,15 +280,45 @@ impl Blocks {
     /// Per block, the least of `keys` (per pixel of `tile`) over its
     /// pixels, into `out`.
     pub(crate) fn minima(&self, tile: &Tile, keys: &[u64], out: &mut [u64]) {
-        out.fill(u64::MAX);
+        self.fold(tile, keys, out, u64::MAX, u64::min);
+    }
+
+    /// Per block, the greatest of `keys` (per pixel of `tile`) over its
+    /// pixels, into `out`.
+    pub(crate) fn maxima(&self, tile: &Tile, keys: &[u64], out: &mut [u64]) {
+        self.fold(tile, keys, out, 0, u64::max);
+    }
+
+    /// Per block, `keys` over its pixels folded by `op` from `init`.
+    fn fold(&self, tile: &Tile, keys: &[u64], out: &mut [u64], init: u64, op: fn(u64, u64) -> u64) {
+        out.fill(init);
         let w = tile.width() as usize;
         for (ly, row) in keys.chunks_exact(w).enumerate() {
             let first = ly / BLOCK as usize * self.cols as usize;
             for (c, run) in row.chunks(BLOCK as usize).enumerate() {
-                let m = run.iter().copied().min().unwrap_or(u64::MAX);
-                out[first + c] = out[first + c].min(m);
+                out[first + c] = run.iter().copied().fold(out[first + c], op);
             }
         }
+    }
+
+    /// Whether `test(b)` holds for every block `b` that `sub`'s bounding
+    /// box meets in `tile` (true when it meets none).
+    fn every_block(&self, tile: &Tile, sub: &SubTri, test: impl Fn(usize) -> bool) -> bool {
+        let t = &sub.tri;
+        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
+        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
+        if x0 > x1 || y0 > y1 {
+            return true;
+        }
+        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
+            let row = by * self.cols;
+            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
+                if !test((row + bx) as usize) {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Whether `sub`'s keys lie strictly between `near[b]` and `far[b]` in
@@ -296,81 +326,23 @@ impl Blocks {
     /// pass's nearest keys, `far` a lower bound of its farthest): then it
     /// can lower no pixel's nearest key and raise no farthest.
     pub(crate) fn between(&self, tile: &Tile, sub: &SubTri, near: &[u64], far: &[u64]) -> bool {
-        let t = &sub.tri;
-        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
-        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
-        if x0 > x1 || y0 > y1 {
-            return true;
-        }
         let (kmin, kmax) = (min_key(sub), max_key(sub));
-        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
-            let row = by * self.cols;
-            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
-                let b = (row + bx) as usize;
-                if kmin <= near[b] || kmax >= far[b] {
-                    return false;
-                }
-            }
-        }
-        true
-    }
-
-    /// Per block, the greatest of `keys` (per pixel of `tile`) over its
-    /// pixels, into `out`.
-    pub(crate) fn maxima(&self, tile: &Tile, keys: &[u64], out: &mut [u64]) {
-        out.fill(0);
-        let w = tile.width() as usize;
-        for (ly, row) in keys.chunks_exact(w).enumerate() {
-            let first = ly / BLOCK as usize * self.cols as usize;
-            for (c, run) in row.chunks(BLOCK as usize).enumerate() {
-                let m = run.iter().copied().max().unwrap_or(0);
-                out[first + c] = out[first + c].max(m);
-            }
-        }
+        self.every_block(tile, sub, |b| kmin > near[b] && kmax < far[b])
     }
 
     /// Whether `sub`'s least key lies behind `near[b]` in every block `b`
     /// its bounding box meets (`near` an upper bound of a pass's nearest
     /// keys): then it cannot lower any pixel's nearest key.
     pub(crate) fn behind(&self, tile: &Tile, sub: &SubTri, near: &[u64]) -> bool {
-        let t = &sub.tri;
-        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
-        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
-        if x0 > x1 || y0 > y1 {
-            return true;
-        }
         let kmin = min_key(sub);
-        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
-            let row = by * self.cols;
-            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
-                if kmin <= near[(row + bx) as usize] {
-                    return false;
-                }
-            }
-        }
-        true
+        self.every_block(tile, sub, |b| kmin > near[b])
     }
 
     /// Whether no pixel of `tile` can take a candidate from `sub`: in every
     /// block its bounding box meets, its keys lie outside the block's range.
     pub(crate) fn culls(&self, tile: &Tile, sub: &SubTri) -> bool {
-        let t = &sub.tri;
-        let (x0, x1) = (t.x0.max(tile.x0), t.x1.min(tile.x1));
-        let (y0, y1) = (t.y0.max(tile.y0), t.y1.min(tile.y1));
-        if x0 > x1 || y0 > y1 {
-            return true;
-        }
         let (kmin, kmax) = (min_key(sub), max_key(sub));
-        for by in (y0 - tile.y0) / BLOCK..=(y1 - tile.y0) / BLOCK {
-            let row = by * self.cols;
-            for bx in (x0 - tile.x0) / BLOCK..=(x1 - tile.x0) / BLOCK {
-                let b = (row + bx) as usize;
-                if kmax >= self.lo[b] && kmin < self.hi[b] {
-                    return false;
-                }
-            }
-        }
-        true
+        self.every_block(tile, sub, |b| kmax < self.lo[b] || kmin >= self.hi[b])
     }
 }
 
