@@ -38,15 +38,28 @@ fn cpu_frames_say_where_their_time_went() {
     let parts = a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms;
     assert!(parts <= s.translucent_ms, "{parts} > {}", s.translucent_ms);
     // And they are most of it, in the same unit: outside the four parts a
-    // tile only sets up and hands back its buffers. (A hundredth, not a
-    // half: a worker preempted between two parts counts the wait in the
-    // whole alone, and on a loaded 2-core machine a tenth failed once; a
-    // part in seconds instead of ms would be a millionth of the whole.)
-    assert!(
-        parts >= s.translucent_ms / 100.0,
-        "{parts} of {}",
-        s.translucent_ms
-    );
+    // tile only sets up and hands back its buffers. A worker preempted
+    // between two parts counts the wait in the whole alone, so one frame
+    // can fall far below any fixed share on a loaded machine (a hundredth
+    // failed once, while apt was installing beside the tests): the best of
+    // up to eight frames must reach a tenth. A part in seconds instead of
+    // ms would be a thousandth in every frame.
+    let share = |s: &oit::frame::Stages| {
+        let a = s
+            .abuffer
+            .as_ref()
+            .expect("the A-buffer splits its tile time");
+        (a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms) / s.translucent_ms
+    };
+    let mut best = share(&s);
+    for _ in 0..7 {
+        if best >= 0.1 {
+            break;
+        }
+        let again = oit::render(&scene, &opts(Strategy::ABuffer, Backend::Cpu)).unwrap();
+        best = best.max(share(&again.timing.stages.unwrap()));
+    }
+    assert!(best >= 0.1, "the parts are at best {best} of the whole");
     // The serial stages and the tile loop happen within the frame's wall time.
     assert!(
         s.vertex_ms + s.binning_ms + s.tiles_ms + s.gather_ms <= f.timing.wall_ms,
