@@ -286,6 +286,47 @@ mod tests {
     }
 
     #[test]
+    fn phong_normal_is_the_weighted_sum_renormalised() {
+        // Weights in vertex order, each on its own axis: the sum is
+        // (0.2, 0.3, 0.5), returned at unit length.
+        let w = Vec3::new(0.2, 0.3, 0.5);
+        let n = phong_normal(w, Vec3::X, Vec3::Y, Vec3::Z, Vec3::Z);
+        let want = w / w.length();
+        assert!((n - want).abs().max_element() <= 1e-7, "{n} vs {want}");
+        // Perpendicular to the face is not "away" from it: kept.
+        let n = phong_normal(Vec3::new(0.5, 0.5, 0.0), Vec3::X, Vec3::Y, Vec3::Z, Vec3::Z);
+        assert!(
+            (n - Vec3::new(1.0, 1.0, 0.0).normalize()).length() <= 1e-7,
+            "{n}"
+        );
+        // Just above the shortest length kept (1e-4), renormalised.
+        let tiny = Vec3::new(0.0, 0.0, 2e-4);
+        let n = phong_normal(Vec3::new(1.0, 0.0, 0.0), tiny, Vec3::X, Vec3::X, Vec3::Y);
+        assert_eq!(n, Vec3::Z);
+    }
+
+    #[test]
+    fn tangent_frame_is_gram_schmidt_with_the_bitangent_sign() {
+        let n = Vec3::Z;
+        // A tangent leaning out of the surface loses its normal part.
+        let (t, b) = tangent_frame(n, Vec3::new(2.0, 0.0, 5.0), 1.0);
+        assert!((t - Vec3::X).length() <= 1e-7, "{t}");
+        assert!((b - Vec3::Y).length() <= 1e-7, "{b}");
+        let (t2, b2) = tangent_frame(n, Vec3::new(2.0, 0.0, 5.0), -1.0);
+        assert_eq!(t2, t);
+        assert!((b2 + Vec3::Y).length() <= 1e-7, "{b2}");
+        // The sign's magnitude does not scale the bitangent.
+        let (_, b3) = tangent_frame(n, Vec3::X, -0.25);
+        assert!((b3 + Vec3::Y).length() <= 1e-7, "{b3}");
+        // A tangent along the normal (or none) degenerates: the generated one.
+        for bad in [Vec3::Z * 3.0, Vec3::ZERO] {
+            let (t, b) = tangent_frame(n, bad, 1.0);
+            assert_eq!(t, orthonormal_tangent(n), "{bad}");
+            assert!((b - n.cross(t)).length() <= 1e-7, "{bad}: {b}");
+        }
+    }
+
+    #[test]
     fn generated_tangent_is_orthonormal() {
         for n in [
             Vec3::Z,

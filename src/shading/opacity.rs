@@ -177,6 +177,91 @@ mod tests {
     }
 
     #[test]
+    fn each_function_at_its_edges() {
+        assert_eq!(alpha_optical_depth(1.0), f32::INFINITY);
+        assert_eq!(alpha_optical_depth(1.5), f32::INFINITY);
+        assert_eq!(alpha_optical_depth(0.0), 0.0);
+        assert_eq!(alpha_optical_depth(-0.5), 0.0);
+        // -ln(1 - 0.5) = ln 2, to an ulp.
+        let ln2 = alpha_optical_depth(0.5);
+        assert!(
+            (ln2 - std::f32::consts::LN_2).abs() <= f32::EPSILON,
+            "{ln2}"
+        );
+        for bad in [f32::NAN, -1.0, -0.0] {
+            assert_eq!(exact_opacity(bad), 0.0, "{bad}");
+            assert_eq!(transmittance(bad), 1.0, "{bad}");
+        }
+        assert_eq!(linear_opacity(f32::NAN), 0.0);
+        assert_eq!(linear_opacity(-1.0), 0.0);
+        assert_eq!(linear_opacity(0.25), 0.25);
+        assert_eq!(linear_opacity(2.0), 1.0);
+        // exp(-ln 2) = 1/2, to an ulp.
+        let half = transmittance(std::f32::consts::LN_2);
+        assert!((half - 0.5).abs() <= f32::EPSILON, "{half}");
+        let o = exact_opacity(std::f32::consts::LN_2);
+        assert!((o - 0.5).abs() <= f32::EPSILON, "{o}");
+    }
+
+    #[test]
+    fn slab_opacity_takes_each_term_and_its_fast_paths_are_exact() {
+        // 8 eps: a few f32 roundings on either side (ln_1p and expm1 here,
+        // exp and 0.7's own rounding in the expectation); a missing or
+        // doubled term is off by 1e-2 or more.
+        let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() <= 8.0 * f32::EPSILON;
+        let exact = OpacityModel::Exact;
+        // No absorption (or no thickness) and no stretch: alpha itself, bit
+        // for bit. 0.123 is one of the alphas (47 of 0.001..0.999) whose
+        // round trip through ln_1p and expm1 is not exact (0.12300001), so
+        // only the fast path gives it back.
+        for a in [0.3, 0.123] {
+            assert_eq!(slab_opacity(exact, a, Vec3::ZERO, 0.0, 1.0), Vec3::splat(a));
+            assert_eq!(
+                slab_opacity(exact, a, Vec3::new(1.0, 2.0, 3.0), 0.0, 1.0),
+                Vec3::splat(a)
+            );
+            assert_eq!(slab_opacity(exact, a, Vec3::ZERO, 5.0, 1.0), Vec3::splat(a));
+        }
+        assert_ne!(exact_opacity(alpha_optical_depth(0.123)), 0.123);
+        assert_eq!(slab_opacity(exact, 0.3, Vec3::ONE, 2.0, 1.0).x, {
+            exact_opacity(alpha_optical_depth(0.3) + 2.0)
+        });
+        // Absorption per channel over the thickness: 1 - (1 - a) exp(-k d).
+        let k = Vec3::new(1.0, 2.0, 3.0);
+        let got = slab_opacity(exact, 0.3, k, 0.5, 1.0);
+        let want = Vec3::ONE - 0.7 * (-k * 0.5).exp();
+        assert!(close(got, want), "{got} vs {want}");
+        assert!(got.x < got.y && got.y < got.z, "{got}");
+        // The path factor stretches the whole depth: 1 - (1 - a)^2 at 2.
+        let got = slab_opacity(exact, 0.3, Vec3::ZERO, 0.0, 2.0);
+        assert!(close(got, Vec3::splat(0.51)), "{got}");
+        let got = slab_opacity(exact, 0.3, k, 0.5, 2.0);
+        let want = Vec3::ONE - 0.49 * (-k).exp();
+        assert!(close(got, want), "{got} vs {want}");
+        // Linear has no fast path: tau = -ln(0.7) = 0.3567, not 0.3.
+        let lin = slab_opacity(OpacityModel::Linear, 0.3, Vec3::ZERO, 0.0, 1.0);
+        assert!(close(lin, Vec3::splat(-(0.7f32.ln()))), "{lin}");
+        let lin = slab_opacity(OpacityModel::Linear, 0.3, k, 0.5, 1.0);
+        let want = (Vec3::splat(-(0.7f32.ln())) + k * 0.5).min(Vec3::ONE);
+        assert!(close(lin, want), "{lin} vs {want}");
+        // Opaque stays opaque whatever the rest.
+        assert_eq!(slab_opacity(exact, 1.0, k, 0.5, 3.0), Vec3::ONE);
+    }
+
+    #[test]
+    fn model_names_round_trip_and_unknown_names_are_errors() {
+        for m in OpacityModel::ALL {
+            assert_eq!(m.name().parse::<OpacityModel>().unwrap(), m);
+        }
+        assert_eq!(OpacityModel::Exact.name(), "exact");
+        assert_eq!(OpacityModel::Linear.name(), "linear");
+        assert_eq!(OpacityModel::Linear.opacity(2.0), 1.0);
+        assert!(OpacityModel::Exact.opacity(2.0) < 1.0);
+        let e = "lineal".parse::<OpacityModel>().unwrap_err().to_string();
+        assert!(e.contains("lineal") && e.contains("exact, linear"), "{e}");
+    }
+
+    #[test]
     fn alpha_round_trips_through_exact() {
         for a in [0.0f32, 1e-7, 0.1, 0.45, 0.9, 0.999_999, 1.0] {
             let back = exact_opacity(alpha_optical_depth(a));

@@ -102,3 +102,172 @@ pub fn sample_trilinear(tex: &Texture, uv: Vec2, d: UvDerivatives) -> Vec4 {
         a
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::MipLevel;
+
+    /// A 2x2 texture of four distinct texels: t0 t1 / t2 t3.
+    fn two_by_two(wrap_u: Wrap, wrap_v: Wrap) -> Texture {
+        let texels = vec![
+            Vec4::new(1.0, 0.0, 0.0, 1.0),
+            Vec4::new(0.0, 1.0, 0.0, 0.5),
+            Vec4::new(0.0, 0.0, 1.0, 0.25),
+            Vec4::new(1.0, 1.0, 1.0, 0.0),
+        ];
+        Texture::base_only("t", 2, 2, texels, wrap_u, wrap_v)
+    }
+
+    fn near(a: Vec4, b: Vec4) -> bool {
+        // 1e-6: each weight is a dyadic fraction (0.25, 0.5, 0.75) of texels
+        // in {0, 0.25, 0.5, 1}, so the lerps are exact but for the last
+        // rounding of a product; a wrong weight is off by 0.06 at least.
+        (a - b).abs().max_element() <= 1e-6
+    }
+
+    #[test]
+    fn wrap_modes_fold_indices_as_gltf_says() {
+        // Repeat: modulo; clamp: to the edge; mirrored: 0 1 2 3 | 3 2 1 0 | 0 1.
+        let cases: [(i64, [usize; 3]); 8] = [
+            (-5, [3, 0, 3]),
+            (-1, [3, 0, 0]),
+            (0, [0, 0, 0]),
+            (3, [3, 3, 3]),
+            (4, [0, 3, 3]),
+            (5, [1, 3, 2]),
+            (7, [3, 3, 0]),
+            (8, [0, 3, 0]),
+        ];
+        for (i, [r, c, m]) in cases {
+            assert_eq!(wrap(i, 4, Wrap::Repeat), r, "repeat {i}");
+            assert_eq!(wrap(i, 4, Wrap::ClampToEdge), c, "clamp {i}");
+            assert_eq!(wrap(i, 4, Wrap::MirroredRepeat), m, "mirrored {i}");
+        }
+    }
+
+    #[test]
+    fn bilinear_weights_are_the_distances_to_texel_centres() {
+        let t = two_by_two(Wrap::ClampToEdge, Wrap::ClampToEdge);
+        let [t0, t1, t2, t3] = [t.texels[0], t.texels[1], t.texels[2], t.texels[3]];
+        // Texel centres at (i + 0.5) / size: a centre reads its texel alone.
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(0.25, 0.25)), t0));
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(0.75, 0.25)), t1));
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(0.25, 0.75)), t2));
+        // A quarter of the way from t0's centre to t1's, along u only, then v only.
+        let u = sample_bilinear(&t, 0, Vec2::new(0.375, 0.25));
+        assert!(near(u, 0.75 * t0 + 0.25 * t1), "{u}");
+        let v = sample_bilinear(&t, 0, Vec2::new(0.25, 0.375));
+        assert!(near(v, 0.75 * t0 + 0.25 * t2), "{v}");
+        // Both: the product of the two weights.
+        let uv = sample_bilinear(&t, 0, Vec2::new(0.375, 0.625));
+        let expect = 0.75 * 0.25 * t0 + 0.25 * 0.25 * t1 + 0.75 * 0.75 * t2 + 0.25 * 0.75 * t3;
+        assert!(near(uv, expect), "{uv} vs {expect}");
+        // Clamped: the edge texel beyond the last centre.
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(0.0, 0.0)), t0));
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(1.0, 0.25)), t1));
+        assert!(near(sample_bilinear(&t, 0, Vec2::new(-7.0, 0.25)), t0));
+    }
+
+    #[test]
+    fn bilinear_wraps_each_axis_by_its_own_mode() {
+        let [t0, t1, t2, _] = two_by_two(Wrap::Repeat, Wrap::Repeat).texels[..] else {
+            unreachable!()
+        };
+        // Repeat along u: u = 0 lies halfway between the last texel and the first.
+        let r = two_by_two(Wrap::Repeat, Wrap::ClampToEdge);
+        assert!(near(
+            sample_bilinear(&r, 0, Vec2::new(0.0, 0.25)),
+            0.5 * (t0 + t1)
+        ));
+        // A whole period away is the same sample, even far out (huge
+        // coordinates keep their fraction: 1e6 + 0.25 is exact in f32).
+        let far = sample_bilinear(&r, 0, Vec2::new(1.0e6 + 0.25, 0.25));
+        assert!(near(far, t0), "{far}");
+        // Clamp along v of the same texture: v = 0 is the top row alone.
+        assert!(near(sample_bilinear(&r, 0, Vec2::new(0.25, 0.0)), t0));
+        // Mirrored along v: -0.25 mirrors 0.25, and 1.25 mirrors 0.75.
+        let m = two_by_two(Wrap::ClampToEdge, Wrap::MirroredRepeat);
+        assert!(near(sample_bilinear(&m, 0, Vec2::new(0.25, -0.25)), t0));
+        assert!(near(sample_bilinear(&m, 0, Vec2::new(0.25, 1.25)), t2));
+        // Mirrored, at v = 1 the edge is its own mirror: the bottom row.
+        assert!(near(sample_bilinear(&m, 0, Vec2::new(0.25, 1.0)), t2));
+        // A non-finite coordinate samples as (0, 0).
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let s = sample_bilinear(&r, 0, Vec2::new(bad, 0.75));
+            assert!(near(s, sample_bilinear(&r, 0, Vec2::ZERO)), "{bad}: {s}");
+        }
+    }
+
+    /// An 8x8 texture whose levels are constant colours, one per level
+    /// (level k's red channel is k), so a sample names the levels it read.
+    fn levels() -> Texture {
+        let mut t = Texture::base_only(
+            "levels",
+            8,
+            8,
+            vec![Vec4::new(0.0, 1.0, 0.0, 1.0); 64],
+            Wrap::Repeat,
+            Wrap::Repeat,
+        );
+        t.mips = (1..4)
+            .map(|k| {
+                let n = 8 >> k;
+                MipLevel {
+                    width: n,
+                    height: n,
+                    texels: vec![Vec4::new(k as f32, 1.0, 0.0, 1.0); (n * n) as usize],
+                }
+            })
+            .collect();
+        t
+    }
+
+    fn d(dx: Vec2, dy: Vec2) -> UvDerivatives {
+        UvDerivatives { dx, dy }
+    }
+
+    #[test]
+    fn lod_is_log2_of_the_longer_footprint_in_texels() {
+        let t = levels();
+        let lod = |dx: Vec2, dy: Vec2| texture_lod(&t, d(dx, dy));
+        // One texel per pixel or less: the base level.
+        assert_eq!(lod(Vec2::new(1.0 / 8.0, 0.0), Vec2::ZERO), 0.0);
+        assert_eq!(lod(Vec2::new(0.01, 0.0), Vec2::new(0.0, 0.02)), 0.0);
+        // Two texels along x: level 1; four along y wins over one along x.
+        assert_eq!(lod(Vec2::new(2.0 / 8.0, 0.0), Vec2::ZERO), 1.0);
+        assert_eq!(lod(Vec2::new(1.0 / 8.0, 0.0), Vec2::new(0.0, 0.5)), 2.0);
+        assert_eq!(lod(Vec2::ZERO, Vec2::new(0.5, 0.0)), 2.0);
+        // The footprint's length, not a component: (3, 4) texels is 5.
+        let l = lod(Vec2::new(3.0 / 8.0, 4.0 / 8.0), Vec2::ZERO);
+        assert!((l - 5f32.log2()).abs() <= 1e-6, "{l}");
+        let l = lod(Vec2::ZERO, Vec2::new(-3.0 / 8.0, -4.0 / 8.0));
+        assert!((l - 5f32.log2()).abs() <= 1e-6, "{l}");
+        // Past the coarsest level, and non-finite footprints: the coarsest.
+        assert_eq!(lod(Vec2::new(100.0, 0.0), Vec2::ZERO), 3.0);
+        assert_eq!(lod(Vec2::new(f32::INFINITY, 0.0), Vec2::ZERO), 3.0);
+        assert_eq!(lod(Vec2::ZERO, Vec2::new(0.0, f32::NAN)), 3.0);
+    }
+
+    #[test]
+    fn trilinear_blends_the_two_levels_around_the_lod() {
+        let t = levels();
+        let uv = Vec2::new(0.3, 0.6);
+        let red = |dx: Vec2| sample_trilinear(&t, uv, d(dx, Vec2::ZERO)).x;
+        // Whole levels read one level.
+        assert_eq!(red(Vec2::new(1.0 / 8.0, 0.0)), 0.0);
+        assert_eq!(red(Vec2::new(2.0 / 8.0, 0.0)), 1.0);
+        assert_eq!(red(Vec2::new(8.0 / 8.0, 0.0)), 3.0);
+        // lod 1.5 (2^1.5 texels): halfway between levels 1 and 2.
+        let r = red(Vec2::new(2f32.powf(1.5) / 8.0, 0.0));
+        assert!((r - 1.5).abs() <= 1e-5, "{r}");
+        // lod log2(3) = 1.585: 58.5% of the way to level 2.
+        let r = red(Vec2::new(3.0 / 8.0, 0.0));
+        assert!((r - 3f32.log2()).abs() <= 1e-5, "{r}");
+        // Without a chain, the base level whatever the footprint.
+        let mut base = t.clone();
+        base.mips.clear();
+        let s = sample_trilinear(&base, uv, d(Vec2::new(100.0, 0.0), Vec2::ZERO));
+        assert_eq!(s, Vec4::new(0.0, 1.0, 0.0, 1.0));
+    }
+}
