@@ -232,6 +232,13 @@ mod tests {
         let want = Vec3::ONE - 0.7 * (-k * 0.5).exp();
         assert!(close(got, want), "{got} vs {want}");
         assert!(got.x < got.y && got.y < got.z, "{got}");
+        // Two channels alike and the third not is not grey (the shortcut
+        // takes one channel's opacity for all three only when all agree).
+        for k in [Vec3::new(1.0, 1.0, 3.0), Vec3::new(1.0, 3.0, 3.0)] {
+            let got = slab_opacity(exact, 0.3, k, 0.5, 1.0);
+            let want = Vec3::ONE - 0.7 * (-k * 0.5).exp();
+            assert!(close(got, want), "{k}: {got} vs {want}");
+        }
         // The path factor stretches the whole depth: 1 - (1 - a)^2 at 2.
         let got = slab_opacity(exact, 0.3, Vec3::ZERO, 0.0, 2.0);
         assert!(close(got, Vec3::splat(0.51)), "{got}");
