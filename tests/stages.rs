@@ -14,6 +14,11 @@ fn opts(strategy: Strategy, backend: Backend) -> RenderOptions {
     }
 }
 
+/// The A-buffer's four timed parts, summed.
+fn parts(a: &oit::frame::AbufferStages) -> f64 {
+    a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms
+}
+
 #[test]
 fn cpu_frames_say_where_their_time_went() {
     let scene = oit::scene::presets::build("spheres:count=8,segments=10").unwrap();
@@ -35,8 +40,8 @@ fn cpu_frames_say_where_their_time_went() {
     assert!(all.iter().all(|v| v.is_finite() && *v >= 0.0), "{s:?}");
     // Nested intervals of one thread per tile: the parts cannot exceed the
     // whole (a part counted twice, or timed outside the tile, would).
-    let parts = a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms;
-    assert!(parts <= s.translucent_ms, "{parts} > {}", s.translucent_ms);
+    let sum = parts(&a);
+    assert!(sum <= s.translucent_ms, "{sum} > {}", s.translucent_ms);
     // And they are most of it, in the same unit: outside the four parts a
     // tile only sets up and hands back its buffers. A worker preempted
     // between two parts counts the wait in the whole alone, so one frame
@@ -45,13 +50,13 @@ fn cpu_frames_say_where_their_time_went() {
     // up to eight frames must reach a tenth. A part in seconds instead of
     // ms would be a thousandth in every frame.
     let share = |s: &oit::frame::Stages| {
-        let a = s
-            .abuffer
-            .as_ref()
-            .expect("the A-buffer splits its tile time");
-        (a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms) / s.translucent_ms
+        parts(
+            s.abuffer
+                .as_ref()
+                .expect("the A-buffer splits its tile time"),
+        ) / s.translucent_ms
     };
-    let mut best = share(&s);
+    let mut best = sum / s.translucent_ms;
     for _ in 0..7 {
         if best >= 0.1 {
             break;
