@@ -7,7 +7,9 @@ use super::memory::advise_huge_pages;
 use super::raster::{snap, ScreenTri};
 use crate::scene::{Light, Scene, ShadingMode};
 use crate::shading::illumination::{prepare_lights, PreparedLight};
-use crate::vertex::clip::{clip_triangle_into, unplaceable_error, window_xy, Polygon, MAX_POLY};
+use crate::vertex::clip::{
+    clip_triangle_into, outcode, placeable, unplaceable_error, window_xy, Polygon, MAX_POLY,
+};
 use crate::vertex::lighting::LightCtx;
 use crate::vertex::{tangents, Triangle, View};
 use glam::{Mat4, Vec3, Vec4};
@@ -186,16 +188,8 @@ impl<'a> Prepared<'a> {
             first_prim.push(jobs.len() as u32);
             jobs.extend((0..m.indices.len()).map(|ti| (mi as u32, ti as u32)));
         }
-        let ctx = SetupCtx {
-            scene,
-            vp: v.view_proj,
-            eye: v.eye,
-            lights: &v.lights,
-            tangents: &tangents,
-            width,
-            height,
-            shading,
-        };
+        let vertices = vertex_pass(scene, v.view_proj, width, height);
+        let ctx = SetupCtx::new(scene, &v, &vertices, &tangents, (width, height), shading);
         // In chunks, each writing its triangles and one screen triangle per
         // triangle into its own part of two buffers allocated once for the
         // frame (a vector per triangle cost more in allocations than the
@@ -223,30 +217,32 @@ impl<'a> Prepared<'a> {
                 // are refused (`overfull`) before anything is drawn.
                 let base = (c as u32) << SUB_SHIFT;
                 let mut made = smallvec::SmallVec::<[SubTri; MAX_POLY]>::new();
+                let (mut count, mut over) = (0, Vec::new());
                 for (j, &(mi, ti)) in jobs.iter().enumerate() {
                     let prim = (c * SETUP_CHUNK + j) as u32;
-                    made.clear();
-                    let t = ctx.setup(prim, mi, ti, &mut made).unwrap_or_else(|w| {
-                        made.clear();
-                        out.unplaceable.push((prim, w));
-                        None
-                    });
-                    // Ids past the chunk's range are not made: the chunk
-                    // is reported instead (`check_placeable`).
-                    let id = |n: usize| base + n.min(SUB_CAP) as u32;
-                    let before = out.count;
-                    for sub in made.drain(..) {
-                        match sub_slots.get_mut(out.count) {
+                    let before = count;
+                    let mut emit = |sub: SubTri| {
+                        match sub_slots.get_mut(count) {
                             Some(slot) => {
                                 slot.write(sub);
                             }
-                            None => out.over.push(sub),
+                            None => over.push(sub),
                         }
-                        out.count += 1;
-                    }
-                    out.ranges.push((id(before), id(out.count)));
+                        count += 1;
+                    };
+                    let t = ctx
+                        .setup(prim, mi, ti, &mut made, &mut emit)
+                        .unwrap_or_else(|w| {
+                            out.unplaceable.push((prim, w));
+                            None
+                        });
+                    // Ids past the chunk's range are not made: the chunk
+                    // is reported instead (`check_placeable`).
+                    let id = |n: usize| base + n.min(SUB_CAP) as u32;
+                    out.ranges.push((id(before), id(count)));
                     tri_slots[j].write(t);
                 }
+                (out.count, out.over) = (count, over);
                 for slot in sub_slots.iter_mut().skip(out.count) {
                     slot.write(SubTri::placeholder());
                 }
@@ -353,8 +349,67 @@ struct Chunk {
     unplaceable: Vec<(u32, f32)>,
 }
 
+/// A vertex as the set-up sees it, worked out once per vertex instead of
+/// once per triangle using it (each vertex of a closed mesh is in about
+/// six triangles): its clip-space position, the view-volume planes it lies
+/// outside ([`outcode`]), whether f32 can place it ([`placeable`]), and
+/// its snapped window position, depth and `1 / w` as an original vertex
+/// (the values [`SetupCtx::setup`] computes for a triangle that needs no
+/// clipping, by the same expressions).
+///
+/// `in_view` tells that the vertex is inside every plane, placeable, and
+/// its snapped position fits `i32` (`ScreenTri` narrows to it; a vertex in
+/// view always does); where it is false, only that is meaningful, and a
+/// triangle using the vertex is clipped from its clip-space positions.
+#[derive(Clone, Copy, Debug)]
+struct SetupVertex {
+    x: i32,
+    y: i32,
+    z: f32,
+    inv_w: f32,
+    in_view: bool,
+}
+
+impl SetupVertex {
+    /// The vertex at world position `p`.
+    #[inline]
+    fn new(vp: Mat4, p: Vec3, width: u32, height: u32) -> SetupVertex {
+        let clip = vp * p.extend(1.0);
+        let (x, y, iw) = window_xy(clip, width, height, true);
+        let (x, y) = (i32::try_from(snap(x)), i32::try_from(snap(y)));
+        SetupVertex {
+            x: *x.as_ref().unwrap_or(&0),
+            y: *y.as_ref().unwrap_or(&0),
+            z: (clip.z * iw).clamp(0.0, 1.0),
+            inv_w: iw,
+            in_view: outcode(clip) == 0 && placeable(clip) && x.is_ok() && y.is_ok(),
+        }
+    }
+}
+
+/// The vertex pass: per mesh, every vertex's [`SetupVertex`], in parallel;
+/// `None` for a mesh with more than three vertices per triangle (most of
+/// them unused: its triangles work out their own).
+fn vertex_pass(scene: &Scene, vp: Mat4, width: u32, height: u32) -> Vec<Option<Vec<SetupVertex>>> {
+    scene
+        .meshes
+        .par_iter()
+        .map(|m| {
+            (m.positions.len() <= 3 * m.indices.len()).then(|| {
+                m.positions
+                    .par_iter()
+                    .with_min_len(4096)
+                    .map(|&p| SetupVertex::new(vp, p, width, height))
+                    .collect()
+            })
+        })
+        .collect()
+}
+
 struct SetupCtx<'s> {
     scene: &'s Scene,
+    /// Per mesh, its vertices' [`SetupVertex`] (`vertex_pass`).
+    vertices: &'s [Option<Vec<SetupVertex>>],
     vp: Mat4,
     eye: Vec3,
     lights: &'s [Light],
@@ -364,23 +419,139 @@ struct SetupCtx<'s> {
     shading: Option<ShadingMode>,
 }
 
-impl SetupCtx<'_> {
-    /// Sets up triangle `ti` of mesh `mi` (primitive `prim`), appending its
-    /// screen triangles to `subs` (empty on entry): the triangle (`None`: nothing of it in
-    /// view, or culled), or the `w` that makes it unplaceable (the caller
-    /// then drops what was appended).
+impl<'s> SetupCtx<'s> {
+    /// The context for `scene` seen by `view` at `size`.
+    fn new(
+        scene: &'s Scene,
+        view: &'s View,
+        vertices: &'s [Option<Vec<SetupVertex>>],
+        tangents: &'s [Option<Vec<Vec4>>],
+        (width, height): (u32, u32),
+        shading: Option<ShadingMode>,
+    ) -> SetupCtx<'s> {
+        SetupCtx {
+            scene,
+            vertices,
+            vp: view.view_proj,
+            eye: view.eye,
+            lights: &view.lights,
+            tangents,
+            width,
+            height,
+            shading,
+        }
+    }
+
+    /// Sets up triangle `ti` of mesh `mi` (primitive `prim`), handing its
+    /// screen triangles to `emit` in order (`subs` is scratch for a clipped
+    /// one's): the triangle (`None`: nothing of it in view, or culled), or
+    /// the `w` that makes it unplaceable (then nothing was emitted).
     fn setup(
         &self,
         prim: u32,
         mi: u32,
         ti: u32,
         subs: &mut smallvec::SmallVec<[SubTri; MAX_POLY]>,
+        emit: &mut impl FnMut(SubTri),
     ) -> Result<Option<Triangle>, f32> {
         let mesh = &self.scene.meshes[mi as usize];
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
-        let clip = pos.map(|p| self.vp * p.extend(1.0));
+        // (Written out: `idx.map` called a closure per vertex.)
+        let [a, b, c] = idx.map(|i| i as usize);
+        let vs = match &self.vertices[mi as usize] {
+            Some(vs) => [vs[a], vs[b], vs[c]],
+            None => {
+                let at = |p: Vec3| SetupVertex::new(self.vp, p, self.width, self.height);
+                [at(pos[0]), at(pos[1]), at(pos[2])]
+            }
+        };
+        let front = if vs.iter().all(|v| v.in_view) {
+            // In view whole: clipping would return the three vertices as
+            // they are (`clip_triangle_into` clips at the planes some
+            // vertex lies outside, and checks each vertex's `w`), and
+            // their window positions are the vertex pass's.
+            let Some((sub, front)) = self.screen_triangle(prim, &vs, material.double_sided) else {
+                return Ok(None);
+            };
+            emit(sub);
+            front
+        } else {
+            subs.clear();
+            let clip = pos.map(|p| self.vp * p.extend(1.0));
+            let facing = self.clipped(prim, clip, subs, material.double_sided)?;
+            let Some(front) = facing.filter(|_| !subs.is_empty()) else {
+                return Ok(None);
+            };
+            subs.drain(..).for_each(&mut *emit);
+            front
+        };
+        let flipped = !front;
+        let sign = if flipped { -1.0 } else { 1.0 };
+        let face = (pos[1] - pos[0])
+            .cross(pos[2] - pos[0])
+            .try_normalize()
+            .unwrap_or(Vec3::Z)
+            * sign;
+        let lighting = LightCtx {
+            lights: self.lights,
+            eye: self.eye,
+            tangents: self.tangents[mi as usize].as_deref(),
+            mode: self.shading.unwrap_or(material.shading),
+        }
+        .light(material, mesh, idx, pos, face, sign);
+        Ok(Some(Triangle {
+            mesh: mi,
+            verts: idx,
+            face,
+            flipped,
+            lighting,
+        }))
+    }
+
+    /// The screen triangle of a triangle that needs no clipping and whether
+    /// it faces the viewer; `None` when it covers no pixel centre, has no
+    /// area or is culled. What [`SetupCtx::clipped`] makes of a polygon of
+    /// the three original vertices.
+    #[inline]
+    fn screen_triangle(
+        &self,
+        prim: u32,
+        vs: &[SetupVertex; 3],
+        double_sided: bool,
+    ) -> Option<(SubTri, bool)> {
+        let (tri, order, front) = ScreenTri::new(
+            vs.map(|v| i64::from(v.x)),
+            vs.map(|v| i64::from(v.y)),
+            self.width,
+            self.height,
+        )?;
+        const LAMBDA: [Vec3; 3] = [Vec3::X, Vec3::Y, Vec3::Z];
+        (front || double_sided).then(|| {
+            let sub = SubTri {
+                tri,
+                prim,
+                z: order.map(|o| vs[o].z),
+                inv_w: order.map(|o| vs[o].inv_w),
+                lambda: order.map(|o| LAMBDA[o]),
+            };
+            (sub, front)
+        })
+    }
+
+    /// Clips the triangle with clip-space vertices `clip` and appends the
+    /// fan of screen triangles of its polygon to `subs` (all or none: the
+    /// first piece's facing decides for all, and a culled one ends it);
+    /// whether it faces the viewer (`None`: nothing in view or no piece
+    /// with area), or the `w` that makes it unplaceable.
+    fn clipped(
+        &self,
+        prim: u32,
+        clip: [Vec4; 3],
+        subs: &mut smallvec::SmallVec<[SubTri; MAX_POLY]>,
+        double_sided: bool,
+    ) -> Result<Option<bool>, f32> {
         let mut poly = Polygon::new();
         clip_triangle_into(clip, &mut poly)?;
         if poly.is_empty() {
@@ -406,7 +577,7 @@ impl SetupCtx<'_> {
             };
             // All pieces of a clipped triangle share its orientation; the first decides.
             let front = *facing.get_or_insert(front);
-            if !front && !material.double_sided {
+            if !front && !double_sided {
                 break;
             }
             let v = order.map(|o| vi[o]);
@@ -418,33 +589,7 @@ impl SetupCtx<'_> {
                 lambda: v.map(|i| poly[i].lambda),
             });
         }
-        let Some(front) = facing else {
-            return Ok(None);
-        };
-        if subs.is_empty() {
-            return Ok(None);
-        }
-        let flipped = !front;
-        let sign = if flipped { -1.0 } else { 1.0 };
-        let face = (pos[1] - pos[0])
-            .cross(pos[2] - pos[0])
-            .try_normalize()
-            .unwrap_or(Vec3::Z)
-            * sign;
-        let lighting = LightCtx {
-            lights: self.lights,
-            eye: self.eye,
-            tangents: self.tangents[mi as usize].as_deref(),
-            mode: self.shading.unwrap_or(material.shading),
-        }
-        .light(material, mesh, idx, pos, face, sign);
-        Ok(Some(Triangle {
-            mesh: mi,
-            verts: idx,
-            face,
-            flipped,
-            lighting,
-        }))
+        Ok(facing)
     }
 }
 
@@ -521,6 +666,87 @@ mod tests {
             .map(|p| prep.tris[p].as_ref().map(|t| (t.mesh, t.verts)))
             .collect();
         assert_eq!(in_order, indexed, "`iter` is primitive order");
+    }
+
+    /// The vertex pass's shortcut for a triangle in view (no clipping, the
+    /// window positions worked out once per vertex) makes the screen
+    /// triangle clipping makes of it, field for field, and the same facing
+    /// and culling; and the shortcut is taken for exactly the triangles
+    /// that need no clipping. Scenes with triangles across the frame's
+    /// edges and the near plane (a camera inside a sphere cluster, `far`),
+    /// both single and double sided, at two sizes.
+    #[test]
+    fn triangles_in_view_set_up_as_clipping_sets_them_up() {
+        let mut close = presets::build("spheres:count=8").unwrap();
+        let cam = close.camera_or_framing();
+        // The eye inside the cluster, near and far planes through it: some
+        // vertices in the frame lie in front of the near plane or past the
+        // far one.
+        let dist = (cam.eye - cam.target).length();
+        close.camera = Some(crate::scene::Camera {
+            eye: cam.target + (cam.eye - cam.target) * 0.3,
+            znear: 0.1 * dist,
+            zfar: 0.5 * dist,
+            ..cam
+        });
+        let far = presets::build("far").unwrap();
+        let mut two_sided = close.clone();
+        for m in &mut two_sided.materials {
+            m.double_sided = true;
+        }
+        let (mut shortcut, mut clipped_only, mut culled, mut depth_cut) = (0, 0, 0, 0);
+        for (scene, w, h) in [
+            (&close, 96, 64),
+            (&close, 301, 173),
+            (&two_sided, 128, 128),
+            (&far, 97, 61),
+        ] {
+            let v = View::new(scene, w, h);
+            let tangents = tangents::for_scene(scene);
+            let vertices = vertex_pass(scene, v.view_proj, w, h);
+            let ctx = SetupCtx::new(scene, &v, &vertices, &tangents, (w, h), None);
+            for (mi, m) in scene.meshes.iter().enumerate() {
+                let sided = scene.materials[m.material].double_sided;
+                for (ti, idx) in m.indices.iter().enumerate() {
+                    let vs = idx.map(|i| vertices[mi].as_ref().unwrap()[i as usize]);
+                    let clip = idx.map(|i| v.view_proj * m.positions[i as usize].extend(1.0));
+                    let in_view = clip.iter().all(|&c| outcode(c) == 0 && placeable(c));
+                    depth_cut += clip
+                        .iter()
+                        .any(|c| c.x.abs() <= c.w && c.y.abs() <= c.w && (c.z < 0.0 || c.z > c.w))
+                        as usize;
+                    assert_eq!(vs.iter().all(|v| v.in_view), in_view, "mesh {mi} tri {ti}");
+                    if !in_view {
+                        clipped_only += 1;
+                        continue;
+                    }
+                    let mut subs = smallvec::SmallVec::new();
+                    let facing = ctx.clipped(7, clip, &mut subs, sided).unwrap();
+                    let fast = ctx.screen_triangle(7, &vs, sided);
+                    match (&fast, facing) {
+                        (Some((sub, front)), Some(f)) => {
+                            assert_eq!(*front, f);
+                            assert_eq!(subs.len(), 1, "mesh {mi} tri {ti}");
+                            assert_eq!(format!("{sub:?}"), format!("{:?}", subs[0]));
+                            shortcut += 1;
+                        }
+                        (None, _) => {
+                            assert!(subs.is_empty(), "mesh {mi} tri {ti}: {facing:?}");
+                            culled += 1;
+                        }
+                        (Some(_), None) => panic!("mesh {mi} tri {ti}: only the shortcut made one"),
+                    }
+                }
+            }
+        }
+        // Each kind occurs often enough to mean something.
+        assert!(shortcut > 10_000, "{shortcut} in view");
+        assert!(clipped_only > 1_000, "{clipped_only} clipped");
+        assert!(culled > 1_000, "{culled} culled or empty");
+        assert!(
+            depth_cut > 100,
+            "{depth_cut} cut by the near or far plane only"
+        );
     }
 
     #[test]

@@ -79,6 +79,24 @@ pub fn outside_mask(clip: &[Vec4; 3]) -> u32 {
         .fold(0, |m, k| m | (1 << k))
 }
 
+/// The planes (bit `k` for plane `k`) that the vertex `p` lies strictly
+/// outside; NaN distances set no bit. A triangle's [`outside_mask`] is the
+/// bitwise or of its vertices' codes.
+#[inline]
+pub fn outcode(p: Vec4) -> u32 {
+    (0..6)
+        .filter(|&k| plane_dist(k, p) < 0.0)
+        .fold(0, |m, k| m | (1 << k))
+}
+
+/// Whether f32 can place the clipped vertex at `p` (what
+/// [`clip_triangle_into`] checks of every vertex of its polygon): `1 / w`
+/// finite and `w` positive.
+#[inline]
+pub fn placeable(p: Vec4) -> bool {
+    (1.0 / p.w).is_finite() && p.w > 0.0
+}
+
 /// Most vertices a clipped triangle can have: each of the six planes adds
 /// at most one to a convex polygon (3 + 6).
 pub const MAX_POLY: usize = 9;
@@ -194,10 +212,7 @@ pub fn clip_triangle_into(clip: [Vec4; 3], poly: &mut Polygon) -> Result<(), f32
     // (`unplaceable`) and the render refused, never drawn without it.
     // Otherwise NDC is clamped to `NDC_BOUND`, which moves no vertex
     // clipping left.
-    if let Some(v) = poly
-        .iter()
-        .find(|v| !(1.0 / v.p.w).is_finite() || v.p.w <= 0.0)
-    {
+    if let Some(v) = poly.iter().find(|v| !placeable(v.p)) {
         return Err(v.p.w);
     }
     Ok(())
