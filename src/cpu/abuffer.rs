@@ -42,9 +42,10 @@ struct Scratch {
     offsets: Vec<u32>,
     /// The keys placed per pixel.
     keys: Vec<u64>,
-    /// Per screen triangle of the tile's list, its colour and opacity
-    /// where they are constant over it (`shade::constant_colour`).
-    constant: Vec<Option<([f32; 3], [f32; 3])>>,
+    /// Per screen triangle of the tile's list, its fragment but for the
+    /// depth where its colour and opacity are constant over it
+    /// (`shade::constant_colour`).
+    constant: Vec<Option<Fragment>>,
     /// Per list position, the first entry of `varying` (n + 1 entries).
     starts: Vec<u32>,
     /// The fragments whose colour varies (index into `keys`, tile-local
@@ -186,10 +187,17 @@ fn resolve_tile(
     // once per fragment (the same values: `shade` takes the same path).
     constant.clear();
     let mut colours = ConstantColours::default();
-    constant.extend(
-        list.iter()
-            .map(|&s| colours.get(prep, &prep.subs[s as usize], params)),
-    );
+    constant.extend(list.iter().map(|&s| {
+        let sub = &prep.subs[s as usize];
+        colours
+            .get(prep, sub, params)
+            .map(|(color, opacity)| Fragment {
+                color,
+                opacity,
+                depth: 0.0,
+                prim: sub.prim,
+            })
+    }));
     // The others are shaded up to `LANES` at a time, a batch being
     // fragments of one screen triangle (`shade::shade_lanes`): grouped by
     // list position with a counting sort, then written back by key index.
@@ -260,11 +268,9 @@ fn resolve_tile(
         let acc = resolve_sorted(&keys[start..end], |k| {
             let j = position(k);
             let f = match constant[j] {
-                Some((color, opacity)) => Fragment {
-                    color,
-                    opacity,
+                Some(f) => Fragment {
                     depth: f32::from_bits((k >> 32) as u32),
-                    prim: prep.subs[list[j] as usize].prim,
+                    ..f
                 },
                 None => shaded[idx],
             };

@@ -209,9 +209,21 @@ impl ScreenTri {
             (y[2] - y[1]) * ONE,
             (y[0] - y[2]) * ONE,
         ];
+        // And per row: `edge` is linear in the pixel's y, so each row's
+        // values at x0 are the row before's plus these, exactly in integers.
+        let x = self.x.map(i64::from);
+        let row_step = [
+            (x[0] - x[1]) * ONE,
+            (x[1] - x[2]) * ONE,
+            (x[2] - x[0]) * ONE,
+        ];
         let b = self.bias.map(i64::from);
+        let mut row = self.edges_at(x0, y0);
         for py in y0..=y1 {
-            let mut e = self.edges_at(x0, py);
+            let mut e = row;
+            for k in 0..3 {
+                row[k] += row_step[k];
+            }
             // A row in runs of up to 64 pixels: first the mask of covered
             // pixels, without a branch per pixel (a pixel is inside when
             // each `e + bias` is non-negative, that is when their bitwise

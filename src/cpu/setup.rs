@@ -133,12 +133,13 @@ impl std::ops::Index<usize> for SubTris {
     #[inline]
     fn index(&self, id: usize) -> &SubTri {
         let (c, k) = (id >> SUB_SHIFT, id & (SUB_CAP - 1));
-        let slots = self.slots(c);
-        if k < slots {
-            &self.main[c * SETUP_CHUNK + k]
-        } else {
-            &self.over[c][k - slots]
+        // In chunk c's slots when k is below both its share and the end.
+        if k < SETUP_CHUNK {
+            if let Some(sub) = self.main.get(c * SETUP_CHUNK + k) {
+                return sub;
+            }
         }
+        &self.over[c][k - self.slots(c)]
     }
 }
 
