@@ -18,7 +18,7 @@
 use super::opaque::OpaqueTile;
 use super::peel::{min_key, Blocks, Cull, NEAR_REFRESH};
 use super::setup::Prepared;
-use super::shade::{depth_at, shade_by_triangle, ShadeParams};
+use super::shade::{depth_at, shade_each_pixel_once, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::dualpeel::{is_candidate, join, FIRST_BACK, FIRST_FRONT};
@@ -60,7 +60,7 @@ pub(crate) fn dualpeel_with(
     let mut depth = vec![0u32; n];
     let (mut fragments, mut passes) = (0u64, 0u32);
     // A pass's nearest and farthest fragments, one of each per pixel,
-    // shaded by triangle (`shade_by_triangle`) into their accumulators.
+    // shaded (`shade_each_pixel_once`) into their accumulators.
     let mut near_todo: Vec<(u32, u32)> = Vec::new();
     let mut far_todo: Vec<(u32, u32)> = Vec::new();
     let id = |k: u64| (k & 0xffff_ffff) as u32;
@@ -158,10 +158,10 @@ pub(crate) fn dualpeel_with(
                 far_todo.push((id(far), i as u32));
             }
         }
-        shade_by_triangle(prep, tile, &mut near_todo, params, |_, i, f| {
+        shade_each_pixel_once(prep, tile, &mut near_todo, params, |_, i, f| {
             front_acc[i] = under(front_acc[i], f)
         });
-        shade_by_triangle(prep, tile, &mut far_todo, params, |_, i, f| {
+        shade_each_pixel_once(prep, tile, &mut far_todo, params, |_, i, f| {
             back_acc[i] = over(f, back_acc[i])
         });
         near_todo.clear();

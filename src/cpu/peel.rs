@@ -11,7 +11,7 @@
 
 use super::opaque::OpaqueTile;
 use super::setup::{Prepared, SubTri};
-use super::shade::{depth_at, shade_by_triangle, ShadeParams};
+use super::shade::{depth_at, shade_each_pixel_once, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
@@ -197,7 +197,7 @@ pub(crate) fn peel_passes(
             todo.push(((k & 0xffff_ffff) as u32, i as u32));
         }
         // This pass's fragments, one per pixel, shaded by triangle.
-        shade_by_triangle(prep, tile, &mut todo, params, |_, i, f| {
+        shade_each_pixel_once(prep, tile, &mut todo, params, |_, i, f| {
             acc[i] = under(acc[i], f)
         });
         todo.clear();

@@ -425,14 +425,11 @@ pub fn shade_by_triangle(
         // (what `shade` gives: that colour and the depth).
         if let Some((color, opacity)) = colours.get(prep, sub, params) {
             for &(_, i) in run {
-                let (x, y) = (tile.x0 + i % tile.width(), tile.y0 + i / tile.width());
-                let frag = Fragment {
-                    color,
-                    opacity,
-                    depth: depth_at(sub, sub.tri.edges_at(x, y)),
-                    prim: sub.prim,
-                };
-                f(run[0].0, i as usize, &frag);
+                f(
+                    run[0].0,
+                    i as usize,
+                    &constant_fragment(sub, tile, i, color, opacity),
+                );
             }
             continue;
         }
@@ -448,6 +445,63 @@ pub fn shade_by_triangle(
                 f(run[0].0, i as usize, frag);
             }
         }
+    }
+}
+
+/// [`shade_by_triangle`] for `items` that name each pixel at most once
+/// (a peeling pass's nearest or farthest fragment per pixel), so that the
+/// order of `f`'s calls cannot change what the caller makes of them: the
+/// fragments of constant colour are handed on in `items`' order, as they
+/// come, and only the others are sorted by triangle and shaded in batches
+/// (an unlit scene sorts nothing). `items` keeps the varying ones. The
+/// fragments are `shade_by_triangle`'s, bit for bit.
+pub fn shade_each_pixel_once(
+    prep: &Prepared,
+    tile: &Tile,
+    items: &mut Vec<(u32, u32)>,
+    params: ShadeParams,
+    mut f: impl FnMut(u32, usize, &Fragment),
+) {
+    debug_assert!(
+        {
+            let mut pixels: Vec<u32> = items.iter().map(|&(_, i)| i).collect();
+            pixels.sort_unstable();
+            pixels.windows(2).all(|w| w[0] != w[1])
+        },
+        "each pixel at most once"
+    );
+    let mut colours = ConstantColours::default();
+    items.retain(|&(id, i)| {
+        let sub = &prep.subs[id as usize];
+        let Some((color, opacity)) = colours.get(prep, sub, params) else {
+            return true;
+        };
+        f(
+            id,
+            i as usize,
+            &constant_fragment(sub, tile, i, color, opacity),
+        );
+        false
+    });
+    shade_by_triangle(prep, tile, items, params, f);
+}
+
+/// The fragment of `sub` at tile-local pixel `i` where its colour and
+/// opacity are constant: those and its depth there (what `shade` gives).
+#[inline]
+fn constant_fragment(
+    sub: &SubTri,
+    tile: &Tile,
+    i: u32,
+    color: [f32; 3],
+    opacity: [f32; 3],
+) -> Fragment {
+    let (x, y) = (tile.x0 + i % tile.width(), tile.y0 + i / tile.width());
+    Fragment {
+        color,
+        opacity,
+        depth: depth_at(sub, sub.tri.edges_at(x, y)),
+        prim: sub.prim,
     }
 }
 
@@ -506,6 +560,76 @@ mod tests {
             }
         }
         assert!(distinct >= 3, "{distinct} distinct constant colours");
+    }
+
+    /// `shade_each_pixel_once` hands each pixel the fragment
+    /// `shade_by_triangle` hands it, bit for bit, and keeps in `items` just
+    /// the fragments whose colour varies: one fragment per pixel of each
+    /// tile (its nearest screen triangle's), on scenes mixing constant
+    /// colours (unlit, flat) with varying ones (Phong, textures), with the
+    /// grazing factor too (nothing constant).
+    #[test]
+    fn each_pixel_once_shades_as_by_triangle() {
+        use crate::cpu::tiles::grid;
+        use crate::fragment::sort_key;
+        use crate::OpacityModel;
+        let (mut constant, mut varying) = (0, 0);
+        for name in [
+            "shading",
+            "foliage",
+            "smoke:particles=50",
+            "spheres:count=8",
+            "stack",
+            "cyclic",
+        ] {
+            let scene = crate::scene::presets::build(name).unwrap();
+            let (w, h) = (96, 80);
+            let prep = Prepared::new(&scene, w, h, None);
+            let (_, tiles) = grid(w, h);
+            for grazing in [false, true] {
+                let params = ShadeParams {
+                    opacity: OpacityModel::Exact,
+                    grazing,
+                };
+                for tile in &tiles {
+                    // Each pixel's nearest screen triangle.
+                    let mut nearest = vec![(u64::MAX, u32::MAX); tile.len()];
+                    for id in prep.subs.ids() {
+                        let sub = &prep.subs[id as usize];
+                        sub.tri
+                            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                                let k = sort_key(depth_at(sub, e), id);
+                                let i = tile.local(x, y);
+                                nearest[i] = nearest[i].min((k, id));
+                            });
+                    }
+                    let items: Vec<(u32, u32)> = nearest
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, n)| n.1 != u32::MAX)
+                        .map(|(i, n)| (n.1, i as u32))
+                        .collect();
+                    let mut want = vec![None; tile.len()];
+                    shade_by_triangle(&prep, tile, &mut items.clone(), params, |id, i, f| {
+                        want[i] = Some((id, format!("{f:?}")))
+                    });
+                    let mut got = vec![None; tile.len()];
+                    let mut kept = items.clone();
+                    shade_each_pixel_once(&prep, tile, &mut kept, params, |id, i, f| {
+                        assert!(got[i].is_none(), "{name}: pixel {i} twice");
+                        got[i] = Some((id, format!("{f:?}")))
+                    });
+                    assert_eq!(got, want, "{name}, grazing {grazing}");
+                    let (c, v): (Vec<&(u32, u32)>, Vec<_>) = items.iter().partition(|&&(id, _)| {
+                        constant_colour(&prep, &prep.subs[id as usize], params).is_some()
+                    });
+                    assert_eq!(kept.len(), v.len(), "{name}: the varying ones are kept");
+                    constant += c.len();
+                    varying += v.len();
+                }
+            }
+        }
+        assert!(constant > 1000 && varying > 1000, "{constant} / {varying}");
     }
 
     /// The texture-coordinate derivatives that pick the mip level are the
