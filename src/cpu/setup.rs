@@ -352,15 +352,14 @@ struct Chunk {
 
 /// A vertex as the set-up sees it, worked out once per vertex instead of
 /// once per triangle using it (each vertex of a closed mesh is in about
-/// six triangles): its clip-space position, the view-volume planes it lies
-/// outside ([`outcode`]), whether f32 can place it ([`placeable`]), and
-/// its snapped window position, depth and `1 / w` as an original vertex
-/// (the values [`SetupCtx::setup`] computes for a triangle that needs no
-/// clipping, by the same expressions).
+/// six triangles): its snapped window position, depth and `1 / w` as an
+/// original vertex (what `SetupCtx::clipped` computes for the vertices of
+/// a triangle that needs no clipping, by the same expressions).
 ///
-/// `in_view` tells that the vertex is inside every plane, placeable, and
-/// its snapped position fits `i32` (`ScreenTri` narrows to it; a vertex in
-/// view always does); where it is false, only that is meaningful, and a
+/// `in_view` tells that the vertex lies inside every plane of the view
+/// volume ([`outcode`] 0), f32 can place it ([`placeable`]) and its
+/// snapped position fits `i32` (`ScreenTri` narrows to it; a vertex in
+/// view always does). Where it is false only that is meaningful: a
 /// triangle using the vertex is clipped from its clip-space positions.
 #[derive(Clone, Copy, Debug)]
 struct SetupVertex {
@@ -459,8 +458,9 @@ impl<'s> SetupCtx<'s> {
         let material = &self.scene.materials[mesh.material];
         let idx = mesh.indices[ti as usize];
         let pos = idx.map(|i| mesh.positions[i as usize]);
-        // (Written out: `idx.map` called a closure per vertex.)
-        let [a, b, c] = idx.map(|i| i as usize);
+        // (Indexed one by one: `idx.map` with the lookup called a closure
+        // per vertex.)
+        let [a, b, c] = [idx[0] as usize, idx[1] as usize, idx[2] as usize];
         let vs = match &self.vertices[mi as usize] {
             Some(vs) => [vs[a], vs[b], vs[c]],
             None => {
