@@ -248,8 +248,10 @@ mod tests {
             Vec4::new(3.0, -1.0, 5.0, 6.0),
             Vec4::new(0.5, 2.5, 2.0, 3.0),
         ];
+        // No coordinate 0 (a zero uv_0 hid `uv_0 q_0` turned `uv_0 / q_0`,
+        // found by cargo-mutants).
         let uv = [
-            Vec2::new(0.0, 0.0),
+            Vec2::new(0.5, -0.25),
             Vec2::new(4.0, 1.0),
             Vec2::new(-1.0, 3.0),
         ];
