@@ -376,13 +376,13 @@ impl SetupVertex {
     fn new(vp: Mat4, p: Vec3, width: u32, height: u32) -> SetupVertex {
         let clip = vp * p.extend(1.0);
         let (x, y, iw) = window_xy(clip, width, height, true);
-        let (x, y) = (i32::try_from(snap(x)), i32::try_from(snap(y)));
+        let (x, y) = (i32::try_from(snap(x)).ok(), i32::try_from(snap(y)).ok());
         SetupVertex {
-            x: *x.as_ref().unwrap_or(&0),
-            y: *y.as_ref().unwrap_or(&0),
+            x: x.unwrap_or(0),
+            y: y.unwrap_or(0),
             z: (clip.z * iw).clamp(0.0, 1.0),
             inv_w: iw,
-            in_view: outcode(clip) == 0 && placeable(clip) && x.is_ok() && y.is_ok(),
+            in_view: outcode(clip) == 0 && placeable(clip) && x.is_some() && y.is_some(),
         }
     }
 }
