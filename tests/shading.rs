@@ -322,13 +322,19 @@ fn fragment_bits(f: &oit::Fragment) -> FragmentBits {
 /// factor on and off: `shade` (a colour constant over the triangle needs
 /// only the depth) fragment by fragment, and `shade_lanes` (the A-buffer's
 /// batches: the sum over lights eight fragments at a time) over each
-/// triangle's fragments in batches of every size from 1 to 8. Equality is
+/// triangle's fragments in batches of every size from 1 to 8, on every
+/// instruction set this CPU runs (`shading::simd::Isa`). Equality is
 /// exact because the fast paths evaluate the reference's expressions in
 /// the reference's order.
 #[test]
 fn the_fast_path_matches_the_reference_bit_for_bit() {
     use oit::cpu::setup::Prepared;
-    use oit::cpu::shade::{shade, shade_lanes, shade_reference, ShadeParams};
+    use oit::cpu::shade::{shade, shade_lanes_with, shade_reference, ShadeParams};
+    use oit::shading::simd::Isa;
+    // Every instruction set this CPU runs (the scalar loops, SSE2 and
+    // AVX2 on the x86-64 machines this suite runs on).
+    let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.available()).collect();
+    eprintln!("instruction sets: {isas:?}");
     use oit::shading::opacity::OpacityModel;
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/");
     let mut scenes: Vec<(String, Scene)> = [
@@ -392,16 +398,25 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
                         let (mut start, mut size) = (0, 1);
                         while start < at.len() {
                             let end = (start + size).min(at.len());
-                            let mut got = vec![oit::Fragment::default(); end - start];
-                            shade_lanes(&prep, sub, &at[start..end], params, &mut got);
-                            for (k, (g, w)) in got.iter().zip(&want[start..end]).enumerate() {
-                                assert_eq!(
-                                    bits(g),
-                                    bits(w),
-                                    "{name} {shading:?} {params:?} at {:?}, lane {k} of {}",
-                                    at[start + k],
-                                    end - start
+                            for isa in isas.iter().copied() {
+                                let mut got = vec![oit::Fragment::default(); end - start];
+                                shade_lanes_with(
+                                    isa,
+                                    &prep,
+                                    sub,
+                                    &at[start..end],
+                                    params,
+                                    &mut got,
                                 );
+                                for (k, (g, w)) in got.iter().zip(&want[start..end]).enumerate() {
+                                    assert_eq!(
+                                        bits(g),
+                                        bits(w),
+                                        "{name} {shading:?} {params:?} {isa:?} at {:?}, lane {k} of {}",
+                                        at[start + k],
+                                        end - start
+                                    );
+                                }
                             }
                             batches[end - start] += 1;
                             start = end;

@@ -50,6 +50,9 @@ pub struct Throughput {
     pub ns_per_fragment: f64,
     /// Vertex stage per triangle, ns.
     pub ns_per_triangle: f64,
+    /// The instruction set the lane-wise fragment stage ran on
+    /// (`shading::simd::Isa`: `avx2`, `sse2` or `scalar`).
+    pub simd: String,
 }
 
 /// Copy bandwidth with `threads` workers over `bytes` per worker, best of `passes`.
@@ -110,5 +113,6 @@ pub fn measure(scene: &Scene, opts: &RenderOptions, repeat: usize) -> Result<Thr
         triangles,
         ns_per_fragment: stages.translucent_ms * 1e6 / fragments.max(1) as f64,
         ns_per_triangle: stages.vertex_ms * 1e6 / triangles.max(1) as f64,
+        simd: crate::shading::simd::Isa::detected().name().to_string(),
     })
 }

@@ -4,12 +4,15 @@
 use super::setup::{Lighting, Prepared, SubTri};
 use super::tiles::Tile;
 use crate::fragment::Fragment;
+use crate::shading::interpolate::MIN_NORMAL_LENGTH;
 use crate::shading::interpolate::{
     lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame, uv_derivatives,
     UvDerivatives,
 };
-use crate::shading::lanes::{illuminate_lanes, LANES, V3};
+use crate::shading::lanes::{illuminate_wide, Isa, Lanes, LANES, V3, W3};
+use crate::shading::opacity::slab_opacity;
 use crate::shading::opacity::OpacityModel;
+use crate::shading::simd::{Avx2, Scalar, Sse2, Wide, F8};
 use crate::shading::{
     illumination::illuminate_prepared, make_fragment, path_factor, surface_albedo,
     surface_radiance, Reflectance,
@@ -298,11 +301,26 @@ pub fn shade_reference(
 
 /// The fragments of `sub` at up to [`LANES`] pixels `at`, into `out`
 /// (`out.len() == at.len()`): per-fragment (Phong) lighting goes through
-/// the lane-wise sum over lights (`shading::lanes`), every other pixel
-/// through [`shade`]. The same values as [`shade_reference`] bit for bit:
-/// each lane computes the reference's expressions in the reference's order
-/// (`tests/shading.rs` checks it); only the schedule differs.
+/// the lane-wise fragment stage ([`shade_lanes_with`] on the detected
+/// [`Isa`]), every other pixel through [`shade`]. The same values as
+/// [`shade_reference`] bit for bit: each lane computes the reference's
+/// expressions in the reference's order (`tests/shading.rs` checks it);
+/// only the schedule differs.
 pub fn shade_lanes(
+    prep: &Prepared,
+    sub: &SubTri,
+    at: &[(u32, u32)],
+    params: ShadeParams,
+    out: &mut [Fragment],
+) {
+    shade_lanes_with(Isa::detected(), prep, sub, at, params, out)
+}
+
+/// [`shade_lanes`] with its lanes in the registers of `isa` (the
+/// baseline where this CPU does not run `isa`): the same values for
+/// every `isa`.
+pub fn shade_lanes_with(
+    isa: Isa,
     prep: &Prepared,
     sub: &SubTri,
     at: &[(u32, u32)],
@@ -313,19 +331,96 @@ pub fn shade_lanes(
         at.len() <= LANES && out.len() == at.len(),
         "one batch of at most {LANES}"
     );
-    let t = prep.triangle(sub);
-    if !matches!(t.lighting, Lighting::PerFragment) {
+    if !matches!(prep.triangle(sub).lighting, Lighting::PerFragment) {
         for (f, &(x, y)) in out.iter_mut().zip(at) {
             *f = shade(prep, sub, x, y, params);
         }
         return;
     }
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Avx2::new().is_some() => {
+            let w = Avx2::new().expect("checked");
+            // SAFETY: the token proves that the CPU runs AVX2, which is
+            // all `phong_lanes_avx2`'s target feature requires; it touches
+            // no memory but through its safe arguments.
+            unsafe { phong_lanes_avx2(w, prep, sub, at, params, out) }
+        }
+        Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
+            phong_lanes(Sse2::new().expect("checked"), prep, sub, at, params, out)
+        }
+        _ => phong_lanes(Scalar, prep, sub, at, params, out),
+    }
+}
+
+/// [`phong_lanes`] compiled for AVX2 (the same code: see
+/// [`crate::shading::simd`]).
+///
+/// # Safety
+/// None beyond the token's: it exists only where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn phong_lanes_avx2(
+    w: Avx2,
+    prep: &Prepared,
+    sub: &SubTri,
+    at: &[(u32, u32)],
+    params: ShadeParams,
+    out: &mut [Fragment],
+) {
+    phong_lanes(w, prep, sub, at, params, out)
+}
+
+/// The per-fragment lighting path of [`shade_reference`] over the lanes,
+/// in `w`'s registers: the weights, position, normal and view vector of
+/// every lane by component ([`W3`]), then the sum over lights
+/// ([`illuminate_wide`]), the radiance and the fragment. Each lane's
+/// operations are the reference's, in its order (the comments give the
+/// scalar expression each step expands); the reference's branches are
+/// selections between values computed for every lane. Lanes at or past
+/// `at.len()` have no pixel: their screen weights are 0 and their values
+/// are not written out. Always inlined, so that each instruction set
+/// compiles it for itself.
+#[inline(always)]
+fn phong_lanes<W: Wide>(
+    w: W,
+    prep: &Prepared,
+    sub: &SubTri,
+    at: &[(u32, u32)],
+    params: ShadeParams,
+    out: &mut [Fragment],
+) {
+    let t = prep.triangle(sub);
     let live = at.len();
     let mesh = &prep.scene.meshes[t.mesh as usize];
     let mat = &prep.scene.materials[mesh.material];
     let [a, b, c] = t.verts.map(|i| i as usize);
-    let w: [Weights; LANES] =
-        std::array::from_fn(|i| at.get(i).map_or(ZERO_WEIGHTS, |&(x, y)| weights(sub, x, y)));
+    let k = |v: f32| F8::splat(w, v);
+    // Screen-space weights, from the edge functions (integers) per lane.
+    let mut screen = V3::default();
+    for (i, &(x, y)) in at.iter().enumerate() {
+        screen.set(i, sub.tri.weights(sub.tri.edges_at(x, y)));
+    }
+    let s = screen.load(w);
+    // `weights`: p = perspective_correct(s, inv_w): q = s * inv_w,
+    // sum = q.x + q.y + q.z, p = q / sum where sum > 0 is finite, else s.
+    let [iw0, iw1, iw2] = sub.inv_w;
+    let q = W3 {
+        x: s.x * k(iw0),
+        y: s.y * k(iw1),
+        z: s.z * k(iw2),
+    };
+    let sum = q.x + q.y + q.z;
+    // `sum > 0 && sum.is_finite()`: a NaN fails both comparisons.
+    let corrected = sum.gt(k(0.0)) & sum.lt(k(f32::INFINITY));
+    let p = W3::select(corrected, &q.div(sum), &s);
+    // persp = lerp3(p, l0, l1, l2); depth = (s.x z0 + s.y z1 + s.z z2).clamp(0, 1).
+    let [l0, l1, l2] = sub.lambda;
+    let persp = W3::lerp3(&p, l0, l1, l2);
+    let [z0, z1, z2] = sub.z;
+    let depth = (s.x * k(z0) + s.y * k(z1) + s.z * k(z2))
+        .clamp(0.0, 1.0)
+        .store();
     // Albedo: constant where nothing varies over the surface (the value
     // `uv_and_color` gives then: no texture to sample, vertex colour 1).
     let constant_albedo = (mat.base_color_texture.is_none() && mesh.colors.is_none()).then(|| {
@@ -337,31 +432,46 @@ pub fn shade_lanes(
             Vec4::ONE,
         )
     });
-    let albedo: [Vec4; LANES] = std::array::from_fn(|i| match (constant_albedo, at.get(i)) {
-        (Some(c), _) => c,
-        (None, Some(&(x, y))) => {
-            let (uv, duv, col) = uv_and_color(prep, sub, w[i].persp, x, y);
-            surface_albedo(mat, &prep.scene.textures, uv, duv, col)
+    let persp_m = persp.store();
+    let albedo: [Vec4; LANES] = match constant_albedo {
+        Some(c) => [c; LANES],
+        None => {
+            let mut al = [Vec4::ZERO; LANES];
+            for (i, &(x, y)) in at.iter().enumerate() {
+                let (uv, duv, col) = uv_and_color(prep, sub, persp_m.get(i), x, y);
+                al[i] = surface_albedo(mat, &prep.scene.textures, uv, duv, col);
+            }
+            al
         }
-        (None, None) => Vec4::ZERO,
-    });
-    let (p0, p1, p2) = (mesh.positions[a], mesh.positions[b], mesh.positions[c]);
-    let pos = V3::from_fn(|i| lerp3(w[i].persp, p0, p1, p2));
-    let s = if t.flipped { -1.0 } else { 1.0 };
-    let (n0, n1, n2) = (
-        mesh.normals[a] * s,
-        mesh.normals[b] * s,
-        mesh.normals[c] * s,
+    };
+    let pos = W3::lerp3(
+        &persp,
+        mesh.positions[a],
+        mesh.positions[b],
+        mesh.positions[c],
     );
-    let n = V3::from_fn(|i| phong_normal(w[i].persp, n0, n1, n2, t.face));
-    let mut tan = V3::default();
-    let mut bit = V3::default();
+    // phong_normal(persp, n0, n1, n2, face): m = lerp3(persp, n0, n1, n2),
+    // len = m.length() = sqrt(m.m); the face normal where !(len >= MIN)
+    // or m.face < 0, else m / len.
+    let sign = if t.flipped { -1.0 } else { 1.0 };
+    let m = W3::lerp3(
+        &persp,
+        mesh.normals[a] * sign,
+        mesh.normals[b] * sign,
+        mesh.normals[c] * sign,
+    );
+    let len = m.dot(&m).sqrt();
+    let face = W3::splat(w, t.face);
+    let use_face = !len.ge(k(MIN_NORMAL_LENGTH)) | m.dot(&face).lt(k(0.0));
+    let n = W3::select(use_face, &face, &m.div(len));
+    let (mut tan, mut bit) = (V3::default(), V3::default());
     if mat.illumination.is_anisotropic() {
-        for (i, wi) in w.iter().enumerate().take(live) {
-            let ni = n.get(i);
+        let n_m = n.store();
+        for i in 0..live {
+            let ni = n_m.get(i);
             let (ti, bi) = match &prep.tangents[t.mesh as usize] {
                 Some(tg) => {
-                    let tv = lerp3(wi.persp, tg[a], tg[b], tg[c]);
+                    let tv = lerp3(persp_m.get(i), tg[a], tg[b], tg[c]);
                     tangent_frame(ni, tv.truncate(), tv.w)
                 }
                 None => tangent_frame(ni, orthonormal_tangent(ni), 1.0),
@@ -370,35 +480,85 @@ pub fn shade_lanes(
             bit.set(i, bi);
         }
     }
-    // v = (eye - pos).try_normalize().unwrap_or(n), lane by lane.
-    let v = V3::from_fn(|i| (prep.eye - pos.get(i)).try_normalize().unwrap_or(n.get(i)));
-    let refl = illuminate_lanes(
+    // v = (eye - pos).try_normalize().unwrap_or(n).
+    let (v, _) = pos.from_point(prep.eye).try_normalize_or(&n);
+    let (diffuse, specular) = illuminate_wide(
+        w,
         &mat.illumination,
         &prep.prepared_lights,
         &pos,
         &n,
-        &tan,
-        &bit,
+        &tan.load(w),
+        &bit.load(w),
         &v,
         live,
     );
+    // surface_radiance: lit = albedo diffuse + specular (albedo where
+    // unlit); radiance = (lit + emissive).max(0), per channel.
+    let alb = match constant_albedo {
+        Some(c) => W3::splat(w, c.truncate()),
+        None => V3::from_fn(|i| albedo[i].truncate()).load(w),
+    };
+    let lit = if mat.unlit {
+        alb
+    } else {
+        W3 {
+            x: alb.x * diffuse.x + specular.x,
+            y: alb.y * diffuse.y + specular.y,
+            z: alb.z * diffuse.z + specular.z,
+        }
+    };
+    let e = mat.emissive;
+    let radiance = W3 {
+        x: (lit.x + k(e.x)).max(k(0.0)),
+        y: (lit.y + k(e.y)).max(k(0.0)),
+        z: (lit.z + k(e.z)).max(k(0.0)),
+    };
+    // make_fragment: opacity = slab_opacity(..) for a translucent material
+    // (alpha itself, clamped, on its exact plain path), else 1; colour =
+    // radiance opacity.
+    let alpha: Lanes = std::array::from_fn(|i| albedo[i].w.clamp(0.0, 1.0));
+    let plain = (mat.absorption == Vec3::ZERO || mat.thickness == 0.0)
+        && !params.grazing
+        && params.opacity == OpacityModel::Exact;
+    let opacity = if !mat.is_translucent() {
+        W3::splat(w, Vec3::ONE)
+    } else if plain {
+        let o = F8::load(w, &alpha).clamp(0.0, 1.0);
+        W3 { x: o, y: o, z: o }
+    } else {
+        // The view vector the lights used (the reference computes it again).
+        let nv = n.dot(&v).store();
+        V3::from_fn(|i| {
+            let path = if params.grazing {
+                path_factor(nv[i])
+            } else {
+                1.0
+            };
+            slab_opacity(
+                params.opacity,
+                alpha[i],
+                mat.absorption,
+                mat.thickness,
+                path,
+            )
+        })
+        .load(w)
+    };
+    let color = W3 {
+        x: radiance.x * opacity.x,
+        y: radiance.y * opacity.y,
+        z: radiance.z * opacity.z,
+    }
+    .store();
+    let opacity = opacity.store();
     for (i, f) in out.iter_mut().enumerate() {
-        let radiance = surface_radiance(mat, albedo[i].truncate(), &refl.get(i));
-        let path = if params.grazing {
-            // The view vector the lights used (the reference computes it again).
-            path_factor(n.get(i).dot(v.get(i)))
-        } else {
-            1.0
+        *f = Fragment {
+            color: [color.x[i], color.y[i], color.z[i]],
+            depth: depth[i],
+            opacity: [opacity.x[i], opacity.y[i], opacity.z[i]],
+            prim: sub.prim,
         };
-        *f = make_fragment(
-            mat,
-            params.opacity,
-            radiance,
-            albedo[i].w.clamp(0.0, 1.0),
-            path,
-            w[i].depth,
-            sub.prim,
-        );
     }
 }
 
@@ -504,13 +664,6 @@ fn constant_fragment(
         prim: sub.prim,
     }
 }
-
-/// The weights of a lane without a pixel (its results are not used).
-const ZERO_WEIGHTS: Weights = Weights {
-    persp: Vec3::ZERO,
-    screen: Vec3::ZERO,
-    depth: 0.0,
-};
 
 #[cfg(test)]
 mod tests {

@@ -1,17 +1,20 @@
 //! The sum over lights for [`LANES`] fragments of one surface at once
 //! (the CPU's Phong path): [`illumination::illuminate_prepared`] evaluated
-//! phase by phase over arrays of fragments instead of fragment by fragment.
+//! phase by phase over the lanes instead of fragment by fragment, in SIMD
+//! registers ([`super::simd`]).
 //!
 //! Every lane computes exactly the scalar path's expression, operation for
 //! operation and in the same order (the same `glam` calls, or their
 //! expansion written out where noted), and takes the scalar path's branches
 //! as selections between values it computes: the result is the scalar one
-//! bit for bit, whatever the other lanes hold (`tests/shading.rs` checks it
-//! against `shade_reference` over every model, light kind and lane count).
-//! What changes is the schedule: eight independent square roots and
-//! divisions in flight instead of one dependent chain, and loops over
-//! `[f32; 8]` that the compiler vectorises. Transcendentals (`powf`, `exp`)
-//! are still called once per lane, on the lanes that need them.
+//! bit for bit, whatever the other lanes hold and whichever instruction
+//! set runs it (`tests/shading.rs` and the property test below check it
+//! against the scalar path over every model, light kind, lane count and
+//! [`Isa`]). What changes is the schedule: eight square roots and
+//! divisions in one instruction instead of a dependent chain.
+//! Transcendentals (`powf`, `exp`) and the Cook-Torrance and
+//! Ashikhmin-Shirley lobes are still evaluated lane by lane, by the scalar
+//! path's own functions, on the lanes that need them.
 //!
 //! The model is one for all lanes (a batch is one surface), so the
 //! `match` on it is outside the lane loops.
@@ -20,18 +23,19 @@ use super::illumination::{
     ambient_weight, ashikhmin_diffuse, ashikhmin_specular, cook_torrance_specular, PreparedLight,
     Reflectance,
 };
+pub use super::simd::Isa;
+use super::simd::{Avx2, Scalar, Sse2, Wide, F8, M8};
 use crate::scene::Illumination;
 use glam::Vec3;
-use std::array::from_fn;
 use std::f32::consts::PI;
 
 /// Fragments per batch.
-pub const LANES: usize = 8;
+pub const LANES: usize = super::simd::WIDTH;
 
-/// One `f32` per lane.
-pub type Lanes = [f32; LANES];
+/// One `f32` per lane, in memory.
+pub type Lanes = super::simd::Lanes;
 
-/// One vector per lane, stored by component.
+/// One vector per lane, in memory, stored by component.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct V3 {
     /// x of each lane.
@@ -77,19 +81,121 @@ impl V3 {
         out
     }
 
+    /// Into registers.
+    #[inline(always)]
+    pub fn load<W: Wide>(&self, w: W) -> W3<W> {
+        W3 {
+            x: F8::load(w, &self.x),
+            y: F8::load(w, &self.y),
+            z: F8::load(w, &self.z),
+        }
+    }
+}
+
+/// One vector per lane in one implementation's registers, by component.
+#[derive(Clone, Copy, Debug)]
+pub struct W3<W: Wide> {
+    /// x of each lane.
+    pub x: F8<W>,
+    /// y of each lane.
+    pub y: F8<W>,
+    /// z of each lane.
+    pub z: F8<W>,
+}
+
+impl<W: Wide> W3<W> {
+    /// The same vector in every lane.
+    #[inline(always)]
+    pub fn splat(w: W, v: Vec3) -> Self {
+        W3 {
+            x: F8::splat(w, v.x),
+            y: F8::splat(w, v.y),
+            z: F8::splat(w, v.z),
+        }
+    }
+
+    /// To memory.
+    #[inline(always)]
+    pub fn store(&self) -> V3 {
+        V3 {
+            x: self.x.store(),
+            y: self.y.store(),
+            z: self.z.store(),
+        }
+    }
+
     /// `glam::Vec3::dot` per lane: `(x x') + (y y') + (z z')`.
     #[inline(always)]
-    fn dot(&self, o: &V3) -> Lanes {
-        from_fn(|i| (self.x[i] * o.x[i]) + (self.y[i] * o.y[i]) + (self.z[i] * o.z[i]))
+    pub fn dot(&self, o: &Self) -> F8<W> {
+        self.x * o.x + self.y * o.y + self.z * o.z
     }
 
     /// `self + o` per lane.
     #[inline(always)]
-    fn add(&self, o: &V3) -> V3 {
-        V3 {
-            x: from_fn(|i| self.x[i] + o.x[i]),
-            y: from_fn(|i| self.y[i] + o.y[i]),
-            z: from_fn(|i| self.z[i] + o.z[i]),
+    pub fn add(&self, o: &Self) -> Self {
+        W3 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+
+    /// `self * s` per lane (each component times the lane's `s`).
+    #[inline(always)]
+    pub fn scale(&self, s: F8<W>) -> Self {
+        W3 {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+
+    /// `self / s` per lane (each component divided by the lane's `s`, as
+    /// `glam`'s `Vec3 / f32`).
+    #[inline(always)]
+    pub fn div(&self, s: F8<W>) -> Self {
+        W3 {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+
+    /// `p - self` per lane.
+    #[inline(always)]
+    pub fn from_point(&self, p: Vec3) -> Self {
+        W3::splat(self.x_token(), p).sub(self)
+    }
+
+    /// `self - o` per lane.
+    #[inline(always)]
+    pub fn sub(&self, o: &Self) -> Self {
+        W3 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+
+    /// `lerp3(w, a, b, c)` per lane (`a w.x + b w.y + c w.z`, summed left
+    /// to right) for weights `wt` of each lane.
+    #[inline(always)]
+    pub fn lerp3(wt: &Self, a: Vec3, b: Vec3, c: Vec3) -> Self {
+        let s = |v: f32| F8::splat(wt.x_token(), v);
+        W3 {
+            x: s(a.x) * wt.x + s(b.x) * wt.y + s(c.x) * wt.z,
+            y: s(a.y) * wt.x + s(b.y) * wt.y + s(c.y) * wt.z,
+            z: s(a.z) * wt.x + s(b.z) * wt.y + s(c.z) * wt.z,
+        }
+    }
+
+    /// Per lane `if pick { a } else { b }`, bit for bit.
+    #[inline(always)]
+    pub fn select(pick: M8<W>, a: &Self, b: &Self) -> Self {
+        W3 {
+            x: pick.select(a.x, b.x),
+            y: pick.select(a.y, b.y),
+            z: pick.select(a.z, b.z),
         }
     }
 
@@ -97,21 +203,18 @@ impl V3 {
     /// where that reciprocal is finite and positive), with `fallback`'s lane
     /// where it is not; and which lanes normalised.
     #[inline(always)]
-    fn try_normalize_or(&self, fallback: &V3) -> (V3, [bool; LANES]) {
-        let d = self.dot(self);
-        let rcp: Lanes = from_fn(|i| 1.0 / d[i].sqrt());
-        let ok: [bool; LANES] = from_fn(|i| rcp[i].is_finite() && rcp[i] > 0.0);
-        let pick = |a: &Lanes, f: &Lanes| -> Lanes {
-            from_fn(|i| if ok[i] { a[i] * rcp[i] } else { f[i] })
-        };
-        (
-            V3 {
-                x: pick(&self.x, &fallback.x),
-                y: pick(&self.y, &fallback.y),
-                z: pick(&self.z, &fallback.z),
-            },
-            ok,
-        )
+    pub fn try_normalize_or(&self, fallback: &Self) -> (Self, M8<W>) {
+        let w = self.x_token();
+        let rcp = F8::splat(w, 1.0) / self.dot(self).sqrt();
+        // `rcp.is_finite() && rcp > 0`: a NaN fails both comparisons.
+        let ok = rcp.gt(F8::splat(w, 0.0)) & rcp.lt(F8::splat(w, f32::INFINITY));
+        (W3::select(ok, &self.scale(rcp), fallback), ok)
+    }
+
+    /// The implementation's token.
+    #[inline(always)]
+    fn x_token(&self) -> W {
+        self.x.token()
     }
 }
 
@@ -135,28 +238,24 @@ impl ReflectanceLanes {
     }
 }
 
-/// `out += f * e * nl` per lane and channel where `on`, as the scalar sum
+/// `out + f * e * nl` per lane and channel where `on`, as the scalar sum
 /// does it (`(f e) nl`); lanes that are off keep their value exactly (an
 /// added zero could turn `-0.0` into `+0.0`).
 #[inline(always)]
-fn accumulate(out: &mut V3, f: &V3, e: &V3, nl: &Lanes, on: &[bool; LANES]) {
-    for i in 0..LANES {
-        if on[i] {
-            out.x[i] += f.x[i] * e.x[i] * nl[i];
-            out.y[i] += f.y[i] * e.y[i] * nl[i];
-            out.z[i] += f.z[i] * e.z[i] * nl[i];
-        }
-    }
+fn accumulate<W: Wide>(out: &W3<W>, f: &W3<W>, e: &W3<W>, nl: F8<W>, on: M8<W>) -> W3<W> {
+    let sum = W3 {
+        x: out.x + f.x * e.x * nl,
+        y: out.y + f.y * e.y * nl,
+        z: out.z + f.z * e.z * nl,
+    };
+    W3::select(on, &sum, out)
 }
 
-/// [`illumination::illuminate_prepared`] for [`LANES`] fragments of one
-/// model: positions `pos`, unit normals `n`, tangent frames `(t, b)` (read
-/// by the anisotropic model only) and unit view vectors `v`. Lanes at or
-/// past `live` are not computed (their values are unspecified).
-///
-/// [`illumination::illuminate_prepared`]: super::illumination::illuminate_prepared
+/// [`illuminate_wide`] on the instruction set `isa` (the baseline where
+/// this CPU does not run it), from and to memory.
 #[allow(clippy::too_many_arguments)]
 pub fn illuminate_lanes(
+    isa: Isa,
     model: &Illumination,
     lights: &[PreparedLight],
     pos: &V3,
@@ -166,12 +265,91 @@ pub fn illuminate_lanes(
     v: &V3,
     live: usize,
 ) -> ReflectanceLanes {
-    let mut out = ReflectanceLanes::default();
-    let alive: [bool; LANES] = from_fn(|i| i < live);
+    /// One implementation: load, sum, store.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn on<W: Wide>(
+        w: W,
+        model: &Illumination,
+        lights: &[PreparedLight],
+        [pos, n, t, b, v]: [&V3; 5],
+        live: usize,
+    ) -> ReflectanceLanes {
+        let (d, s) = illuminate_wide(
+            w,
+            model,
+            lights,
+            &pos.load(w),
+            &n.load(w),
+            &t.load(w),
+            &b.load(w),
+            &v.load(w),
+            live,
+        );
+        ReflectanceLanes {
+            diffuse: d.store(),
+            specular: s.store(),
+        }
+    }
+    /// [`on`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// None beyond the token's: it exists only where the CPU has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn on_avx2(
+        w: Avx2,
+        model: &Illumination,
+        lights: &[PreparedLight],
+        args: [&V3; 5],
+        live: usize,
+    ) -> ReflectanceLanes {
+        on(w, model, lights, args, live)
+    }
+    let args = [pos, n, t, b, v];
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Avx2::new().is_some() => {
+            let w = Avx2::new().expect("checked");
+            // SAFETY: the token proves the CPU runs AVX2, all that
+            // `on_avx2`'s target feature requires.
+            unsafe { on_avx2(w, model, lights, args, live) }
+        }
+        Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
+            on(Sse2::new().expect("checked"), model, lights, args, live)
+        }
+        _ => on(Scalar, model, lights, args, live),
+    }
+}
+
+/// [`illumination::illuminate_prepared`] for [`LANES`] fragments of one
+/// model, in `w`'s registers: positions `pos`, unit normals `n`, tangent
+/// frames `(t, b)` (read by the anisotropic model only) and unit view
+/// vectors `v`; the diffuse and specular reflectance. Lanes at or past
+/// `live` are not computed (their values are unspecified). Always inlined,
+/// so that it is compiled for the instruction set of its caller.
+///
+/// [`illumination::illuminate_prepared`]: super::illumination::illuminate_prepared
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn illuminate_wide<W: Wide>(
+    w: W,
+    model: &Illumination,
+    lights: &[PreparedLight],
+    pos: &W3<W>,
+    n: &W3<W>,
+    t: &W3<W>,
+    b: &W3<W>,
+    v: &W3<W>,
+    live: usize,
+) -> (W3<W>, W3<W>) {
+    let zero = W3::splat(w, Vec3::ZERO);
+    let (mut diffuse, mut specular) = (zero, zero);
+    let alive = M8::first(w, live);
     for light in lights {
-        let (l, e, lit) = match *light {
+        let (l, e) = match *light {
             PreparedLight::Directional { l, irradiance } => {
-                (V3::splat(l), V3::splat(irradiance), alive)
+                (W3::splat(w, l), W3::splat(w, irradiance))
             }
             PreparedLight::Dark => continue,
             PreparedLight::Point {
@@ -180,131 +358,101 @@ pub fn illuminate_lanes(
             } => {
                 // d = position - pos; l = d.try_normalize();
                 // e = intensity / d2.max(1e-8), as the scalar sum.
-                let d = V3 {
-                    x: from_fn(|i| position.x - pos.x[i]),
-                    y: from_fn(|i| position.y - pos.y[i]),
-                    z: from_fn(|i| position.z - pos.z[i]),
-                };
+                let d = pos.from_point(position);
                 let d2 = d.dot(&d);
                 // Where d does not normalise, l = 0: n.l = 0 skips the
                 // lane below, as the scalar sum skips it.
-                let (l, _) = d.try_normalize_or(&V3::default());
-                let m: Lanes = from_fn(|i| d2[i].max(1e-8));
-                let e = V3 {
-                    x: from_fn(|i| intensity.x / m[i]),
-                    y: from_fn(|i| intensity.y / m[i]),
-                    z: from_fn(|i| intensity.z / m[i]),
-                };
-                (l, e, alive)
+                let (l, _) = d.try_normalize_or(&zero);
+                let m = d2.max(F8::splat(w, 1e-8));
+                (l, W3::splat(w, intensity).div(m))
             }
             PreparedLight::Ambient { radiance } => {
-                let r = radiance * ambient_weight(model);
-                for i in 0..live {
-                    out.diffuse.x[i] += r.x;
-                    out.diffuse.y[i] += r.y;
-                    out.diffuse.z[i] += r.z;
-                }
+                // (Added to every lane: those past `live` are unspecified.)
+                diffuse = diffuse.add(&W3::splat(w, radiance * ambient_weight(model)));
                 continue;
             }
         };
         let nl = n.dot(&l);
         // The scalar sum skips `nl <= 0` (and lets a NaN through).
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        let on: [bool; LANES] = from_fn(|i| lit[i] && !(nl[i] <= 0.0));
-        if !on.iter().any(|&o| o) {
+        let on = alive & !nl.le(F8::splat(w, 0.0));
+        if !on.any() {
             continue;
         }
-        let f = brdf_lanes(model, n, t, b, &l, v, &nl, &on);
-        accumulate(&mut out.diffuse, &f.diffuse, &e, &nl, &on);
-        accumulate(&mut out.specular, &f.specular, &e, &nl, &on);
+        let (fd, fs) = brdf_wide(w, model, n, t, b, &l, v, nl, on);
+        diffuse = accumulate(&diffuse, &fd, &e, nl, on);
+        specular = accumulate(&specular, &fs, &e, nl, on);
     }
-    out
+    (diffuse, specular)
 }
 
-/// [`illumination::brdf`] per lane where `on` (lanes where not `n.l <= 0`), given
-/// `nl = n.l`; other lanes are unspecified.
+/// Per lane `f(i)` where bit `i` of `on` is set, else `Vec3::ZERO`: the
+/// scalar lobes, lane by lane.
+#[inline(always)]
+fn per_lane<W: Wide>(w: W, on: M8<W>, mut f: impl FnMut(usize) -> Vec3) -> W3<W> {
+    let bits = on.bits();
+    let mut out = V3::default();
+    for i in 0..LANES {
+        if bits >> i & 1 != 0 {
+            out.set(i, f(i));
+        }
+    }
+    out.load(w)
+}
+
+/// [`illumination::brdf`] per lane where `on` (lanes where not `n.l <= 0`),
+/// given `nl = n.l`: the diffuse and specular factors; other lanes are
+/// unspecified.
 ///
 /// [`illumination::brdf`]: super::illumination::brdf
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn brdf_lanes(
+fn brdf_wide<W: Wide>(
+    w: W,
     model: &Illumination,
-    n: &V3,
-    t: &V3,
-    b: &V3,
-    l: &V3,
-    v: &V3,
-    nl: &Lanes,
-    on: &[bool; LANES],
-) -> ReflectanceLanes {
+    n: &W3<W>,
+    t: &W3<W>,
+    b: &W3<W>,
+    l: &W3<W>,
+    v: &W3<W>,
+    nl: F8<W>,
+    on: M8<W>,
+) -> (W3<W>, W3<W>) {
+    let zero = F8::splat(w, 0.0);
     let nv = n.dot(v);
     // h = (l + v).try_normalize(); spec_ok = nv > 0 && h.is_some();
-    // h = h.unwrap_or(n); nh = n.h.max(0).
+    // h = h.unwrap_or(n); nh = n.h.max(0) (taken lane by lane below).
     let (h, h_ok) = l.add(v).try_normalize_or(n);
-    let spec_ok: [bool; LANES] = from_fn(|i| on[i] && nv[i] > 0.0 && h_ok[i]);
-    let nh: Lanes = {
-        let d = n.dot(&h);
-        from_fn(|i| d[i].max(0.0))
-    };
-    let scalar = |s: &Lanes| V3 {
-        x: *s,
-        y: *s,
-        z: *s,
-    };
+    let spec_ok = on & h_ok & nv.gt(zero);
+    let nh_raw = n.dot(&h).store();
+    let (nl_m, nv_m) = (nl.store(), nv.store());
+    let grey = |s: f32| Vec3::splat(s);
     match *model {
         Illumination::Phong {
             kd, ks, shininess, ..
         } => {
             // r = 2 nl n - l (`2.0 * nl * n - l`: (2 nl) times each of n).
-            let k2: Lanes = from_fn(|i| 2.0 * nl[i]);
-            let r = V3 {
-                x: from_fn(|i| k2[i] * n.x[i] - l.x[i]),
-                y: from_fn(|i| k2[i] * n.y[i] - l.y[i]),
-                z: from_fn(|i| k2[i] * n.z[i] - l.z[i]),
-            };
-            let rv = r.dot(v);
+            let k2 = F8::splat(w, 2.0) * nl;
+            let r = n.scale(k2).sub(l);
+            let rv = r.dot(v).store();
             let k = ks * (shininess + 2.0) / (2.0 * PI);
-            let s: Lanes = from_fn(|i| {
-                if on[i] && nv[i] > 0.0 {
-                    k * rv[i].max(0.0).powf(shininess)
-                } else {
-                    0.0
-                }
+            let s = per_lane(w, on & nv.gt(zero), |i| {
+                grey(k * rv[i].max(0.0).powf(shininess))
             });
-            ReflectanceLanes {
-                diffuse: V3::splat(Vec3::splat(kd / PI)),
-                specular: scalar(&s),
-            }
+            (W3::splat(w, Vec3::splat(kd / PI)), s)
         }
         Illumination::BlinnPhong {
             kd, ks, shininess, ..
         } => {
             let k = ks * (shininess + 8.0) / (8.0 * PI);
-            let s: Lanes = from_fn(|i| {
-                if spec_ok[i] {
-                    k * nh[i].powf(shininess)
-                } else {
-                    0.0
-                }
-            });
-            ReflectanceLanes {
-                diffuse: V3::splat(Vec3::splat(kd / PI)),
-                specular: scalar(&s),
-            }
+            let s = per_lane(w, spec_ok, |i| grey(k * nh_raw[i].max(0.0).powf(shininess)));
+            (W3::splat(w, Vec3::splat(kd / PI)), s)
         }
         Illumination::CookTorrance { roughness, f0, kd } => {
-            let vh = v.dot(&h);
-            let specular = V3::from_fn(|i| {
-                if spec_ok[i] {
-                    cook_torrance_specular(f0, roughness, nl[i], nv[i], nh[i], vh[i])
-                } else {
-                    Vec3::ZERO
-                }
+            let vh = v.dot(&h).store();
+            let specular = per_lane(w, spec_ok, |i| {
+                cook_torrance_specular(f0, roughness, nl_m[i], nv_m[i], nh_raw[i].max(0.0), vh[i])
             });
-            ReflectanceLanes {
-                diffuse: V3::splat(Vec3::splat(kd / PI)),
-                specular,
-            }
+            (W3::splat(w, Vec3::splat(kd / PI)), specular)
         }
         Illumination::AshikhminShirley {
             nu,
@@ -312,22 +460,22 @@ fn brdf_lanes(
             rs,
             rd,
         } => {
-            let diffuse = V3::from_fn(|i| {
-                if on[i] {
-                    ashikhmin_diffuse(rs, rd, nl[i], nv[i])
-                } else {
-                    Vec3::ZERO
-                }
+            let diffuse = per_lane(w, on, |i| ashikhmin_diffuse(rs, rd, nl_m[i], nv_m[i]));
+            let (hl, ht, hb) = (h.dot(l).store(), h.dot(t).store(), h.dot(b).store());
+            let specular = per_lane(w, spec_ok, |i| {
+                ashikhmin_specular(
+                    rs,
+                    nu,
+                    nv_exp,
+                    nl_m[i],
+                    nv_m[i],
+                    nh_raw[i].max(0.0),
+                    hl[i],
+                    ht[i],
+                    hb[i],
+                )
             });
-            let (hl, ht, hb) = (h.dot(l), h.dot(t), h.dot(b));
-            let specular = V3::from_fn(|i| {
-                if spec_ok[i] {
-                    ashikhmin_specular(rs, nu, nv_exp, nl[i], nv[i], nh[i], hl[i], ht[i], hb[i])
-                } else {
-                    Vec3::ZERO
-                }
-            });
-            ReflectanceLanes { diffuse, specular }
+            (diffuse, specular)
         }
     }
 }
@@ -377,7 +525,8 @@ mod tests {
         /// Every lane equals the scalar sum over lights bit for bit, for
         /// any normals, view vectors (below the horizon too), tangent
         /// frames and positions (a point light on the surface included),
-        /// every model and any number of live lanes.
+        /// every model, any number of live lanes and every instruction set
+        /// this CPU runs.
         #[test]
         fn every_lane_is_the_scalar_sum_bit_for_bit(
             m in model(),
@@ -409,12 +558,14 @@ mod tests {
                     _ => Vec3::new(px, py, 0.5),
                 });
             }
-            let got = illuminate_lanes(&m, &lights, &pos, &n, &t, &b, &v, live);
+            for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            let got = illuminate_lanes(isa, &m, &lights, &pos, &n, &t, &b, &v, live);
             for i in 0..live {
                 let want = illuminate_prepared(&m, &lights, pos.get(i), n.get(i), t.get(i), b.get(i), v.get(i));
                 let g = got.get(i);
                 let bits = |r: &Reflectance| (r.diffuse.to_array().map(f32::to_bits), r.specular.to_array().map(f32::to_bits));
-                prop_assert_eq!(bits(&g), bits(&want), "lane {} of {}: {:?} against {:?}", i, live, g, want);
+                prop_assert_eq!(bits(&g), bits(&want), "{:?} lane {} of {}: {:?} against {:?}", isa, i, live, g, want);
+            }
             }
         }
     }

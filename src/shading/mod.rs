@@ -5,6 +5,7 @@
 //! * [`interpolate`]: barycentric weights and the normal of each shading mode.
 //! * [`illumination`]: the BRDFs and the sum over lights.
 //! * [`lanes`]: the sum over lights for eight fragments of a surface at once.
+//! * [`simd`]: the eight lanes in SIMD registers, one implementation per instruction set.
 //! * [`opacity`]: exact and linearised opacity from optical depth.
 //! * [`texture`]: trilinear sampling over the mip chain.
 //!
@@ -14,6 +15,7 @@ pub mod illumination;
 pub mod interpolate;
 pub mod lanes;
 pub mod opacity;
+pub mod simd;
 pub mod texture;
 
 use crate::fragment::Fragment;

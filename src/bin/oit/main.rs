@@ -415,7 +415,7 @@ fn run(cli: Cli) -> Result<()> {
             let s = &t.stages;
             let a = s.abuffer.unwrap_or_default();
             let thread = s.opaque_ms + s.translucent_ms;
-            println!("where the best frame's {:.1} ms went (frame stages: wall ms; tile stages: thread ms summed over {} workers):", t.abuffer_ms, t.threads);
+            println!("where the best frame's {:.1} ms went (frame stages: wall ms; tile stages: thread ms summed over {} workers; lane-wise shading on {}, OIT_SIMD=scalar|sse2 to cap it):", t.abuffer_ms, t.threads, t.simd);
             let pct = |v: f64, of: f64| if of > 0.0 { 100.0 * v / of } else { 0.0 };
             println!(
                 "  vertex stage  {:>9.2} ms  ({:.0} ns per triangle, {} triangles)",
