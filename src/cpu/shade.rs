@@ -721,6 +721,58 @@ mod tests {
     /// tile (its nearest screen triangle's), on scenes mixing constant
     /// colours (unlit, flat) with varying ones (Phong, textures), with the
     /// grazing factor too (nothing constant).
+    /// Normals that are not numbers (which the scene check refuses; the
+    /// set-up does not) take the face normal in the lanes as in the
+    /// reference (`phong_normal`'s `!(len >= MIN)`), on every instruction
+    /// set: lit spheres whose vertex normals are NaN at every third
+    /// vertex (the triangles that use one have NaN lengths in every lane;
+    /// the others are lit as usual).
+    #[test]
+    fn nan_normals_take_the_face_normal_in_every_lane() {
+        use crate::scene::ShadingMode;
+        use crate::OpacityModel;
+        let mut scene = crate::scene::presets::build("spheres:count=4,segments=12").unwrap();
+        for m in &mut scene.meshes {
+            for n in m.normals.iter_mut().step_by(3) {
+                *n = Vec3::NAN;
+            }
+        }
+        let (w, h) = (64, 48);
+        let prep = Prepared::new(&scene, w, h, Some(ShadingMode::Phong));
+        let params = ShadeParams {
+            opacity: OpacityModel::Exact,
+            grazing: false,
+        };
+        let bits = |f: &Fragment| {
+            (
+                f.color.map(f32::to_bits),
+                f.opacity.map(f32::to_bits),
+                f.depth.to_bits(),
+            )
+        };
+        let mut compared = 0;
+        for id in prep.subs.ids() {
+            let sub = &prep.subs[id as usize];
+            let mut at = Vec::new();
+            sub.tri
+                .raster(0, 0, w - 1, h - 1, |x, y, _| at.push((x, y)));
+            for batch in at.chunks(LANES) {
+                let want: Vec<_> = batch
+                    .iter()
+                    .map(|&(x, y)| bits(&shade_reference(&prep, sub, x, y, params)))
+                    .collect();
+                for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+                    let mut got = vec![Fragment::default(); batch.len()];
+                    shade_lanes_with(isa, &prep, sub, batch, params, &mut got);
+                    let got: Vec<_> = got.iter().map(bits).collect();
+                    assert_eq!(got, want, "{isa:?} at {batch:?}");
+                    compared += batch.len();
+                }
+            }
+        }
+        assert!(compared > 1000, "{compared}");
+    }
+
     #[test]
     fn each_pixel_once_shades_as_by_triangle() {
         use crate::cpu::tiles::grid;
