@@ -440,21 +440,32 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
 /// every screen triangle (`shade_reference`), sorted by (depth, primitive)
 /// per pixel, composited front to back over the background. Bit for bit,
 /// on scenes without opaque geometry: unlit layers, coplanar ties, lit
-/// Phong spheres (the memo does not apply), a cycle.
+/// Phong spheres (the memo does not apply), a cycle, and spheres every
+/// other one unlit (tiles with both kinds of fragment).
 #[test]
 fn the_abuffer_is_its_definition_over_the_reference_fragments() {
     use oit::composite::{abuffer::resolve_fragments, finish};
     use oit::cpu::setup::Prepared;
     use oit::cpu::shade::{shade_reference, ShadeParams};
     let (w, h) = (72u32, 40u32);
-    for name in ["stack", "coplanar", "spheres:count=2", "cyclic"] {
-        let scene = oit::scene::presets::build(name).unwrap();
+    let mut scenes: Vec<(String, Scene)> = ["stack", "coplanar", "spheres:count=2", "cyclic"]
+        .iter()
+        .map(|n| (n.to_string(), oit::scene::presets::build(n).unwrap()))
+        .collect();
+    // Tiles that hold triangles of constant colour (unlit) and lit ones:
+    // both kinds of fragment in one tile's raster order.
+    let mut mixed = oit::scene::presets::build("spheres:count=8").unwrap();
+    for m in mixed.materials.iter_mut().step_by(2) {
+        m.unlit = true;
+    }
+    scenes.push(("spheres:count=8, every other one unlit".into(), mixed));
+    for (name, scene) in &scenes {
         let o = RenderOptions {
             backend: oit::Backend::Cpu,
             ..opts(Strategy::ABuffer, w, h)
         };
-        let frame = render(&scene, &o).unwrap();
-        let prep = Prepared::new(&scene, w, h, None);
+        let frame = render(scene, &o).unwrap();
+        let prep = Prepared::new(scene, w, h, None);
         let params = ShadeParams {
             opacity: o.opacity,
             grazing: o.grazing,

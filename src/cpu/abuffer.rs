@@ -7,15 +7,18 @@
 //! in one slice (offsets from a prefix sum of the counts). Storage is the
 //! tile's fragment count times 8 bytes plus one offset per pixel, the
 //! budget's figure; the scratch adds 10 bytes per fragment of the tile
-//! being resolved, per worker, reused from tile to tile, and 40 more where
-//! a fragment's colour varies over its triangle (Phong, textures, vertex
-//! colours: its shaded fragment and its place in a batch). (The first
+//! being resolved (its coordinates and raster-order key), per worker,
+//! reused from tile to tile, and 32 more per fragment of a tile where some
+//! triangle's colour varies over it (Phong, textures, vertex colours):
+//! every fragment of that tile shaded, in raster order. (The first
 //! version rasterized twice, counting then filling, as a GPU A-buffer
 //! does: for small triangles the second raster pass cost more than the
 //! scratch.) Each pixel is then sorted and composited front to back
 //! (`composite::abuffer::resolve_sorted`), shading each fragment once:
 //! a triangle of constant colour once per tile, the others eight fragments
-//! of one triangle at a time before the pixels are composited.
+//! of one triangle at a time, in raster order (where a triangle's
+//! fragments in the tile are consecutive), before the pixels are
+//! composited.
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
@@ -34,7 +37,8 @@ use std::time::Instant;
 /// (their size is the largest tile's), so a tile allocates nothing.
 #[derive(Default)]
 struct Scratch {
-    /// Tile-local pixel of each rasterized fragment, in raster order.
+    /// Tile-local coordinates of each rasterized fragment (`y << 8 | x`),
+    /// in raster order.
     pixel: Vec<u16>,
     /// Its key, in raster order.
     key: Vec<u64>,
@@ -46,12 +50,11 @@ struct Scratch {
     /// depth where its colour and opacity are constant over it
     /// (`shade::constant_colour`).
     constant: Vec<Option<Fragment>>,
-    /// Per list position, the first entry of `varying` (n + 1 entries).
-    starts: Vec<u32>,
-    /// The fragments whose colour varies (index into `keys`, tile-local
-    /// pixel), grouped by list position: a batch of them is one surface.
-    varying: Vec<(u32, u16)>,
-    /// Their shaded fragments, by index into `keys`.
+    /// Per list position that has fragments, in list order: the position
+    /// and the raster index of its first fragment.
+    runs: Vec<(u32, u32)>,
+    /// Where a triangle of the tile varies in colour: every fragment,
+    /// shaded, in raster order.
     shaded: Vec<Fragment>,
 }
 
@@ -59,8 +62,8 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
-// Tile-local pixel indices fit the scratch's u16.
-const _: () = assert!(super::raster::TILE * super::raster::TILE <= 1 << 16);
+// Tile-local coordinates fit the scratch's u16, a byte each.
+const _: () = assert!(super::raster::TILE <= 1 << 8);
 
 /// Resolves one tile.
 pub fn abuffer_tile(
@@ -84,6 +87,8 @@ pub fn abuffer_tile(
     })
 }
 
+/// Resolves one tile: the raster pass, the counting sort by pixel, each
+/// pixel's sort, the shading in raster order, the compositing.
 fn resolve_tile(
     scratch: &mut Scratch,
     prep: &Prepared,
@@ -94,6 +99,7 @@ fn resolve_tile(
     budget: u64,
 ) -> Result<TileOut> {
     let n = tile.len();
+    let w = tile.width();
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
     let mut stages = AbufferStages::default();
     let Scratch {
@@ -102,13 +108,37 @@ fn resolve_tile(
         offsets,
         keys,
         constant,
-        starts,
-        varying,
+        runs,
         shaded,
     } = scratch;
     let t = Instant::now();
+    // A triangle whose colour is constant is shaded once per tile, not
+    // once per fragment (the same values: `shade` takes the same path).
+    constant.clear();
+    let mut colours = ConstantColours::default();
+    constant.extend(list.iter().map(|&s| {
+        let sub = &prep.subs[s as usize];
+        colours
+            .get(prep, sub, params)
+            .map(|(color, opacity)| Fragment {
+                color,
+                opacity,
+                depth: 0.0,
+                prim: sub.prim,
+            })
+    }));
+    // Where every triangle of the tile is of constant colour (an unlit
+    // scene), a fragment is its list position's constant and the depth
+    // of its key: keys carry the position. Otherwise every fragment is
+    // shaded into `shaded` in raster order and keys carry that index.
+    // Either way the order of keys is the same: the list is in id order
+    // and raster order takes it position by position, so within a pixel
+    // both grow with the id (a pixel has at most one fragment per screen
+    // triangle), and ties in depth break alike.
+    let any_varying = constant.iter().any(Option::is_none);
     pixel.clear();
     key.clear();
+    runs.clear();
     // What the tile's A-buffer and this scratch need for `frags` fragments.
     let need = |frags: usize| {
         Strategy::ABuffer.cpu_bytes(&Demand {
@@ -121,22 +151,26 @@ fn resolve_tile(
     // The budget is checked as the scratch grows: a tile never holds more
     // than its share, and never drops a fragment to fit (it fails).
     let mut over = false;
-    // Keys carry the screen triangle's position in the tile's list, not its
-    // id: the list is in id order, so the order of keys is the same, and
-    // the position indexes what the tile knows of each triangle.
     debug_assert!(
         list.windows(2).all(|w| w[0] < w[1]),
         "the A-buffer's list is in id order"
     );
     // Each pixel's fragments are counted as they come (the counting sort's
-    // first pass, `offsets[p + 1]`).
+    // first pass, `offsets[p + 1]`); `pixel` keeps the tile-local
+    // coordinates packed (`y << 8 | x`), `runs` where each list position's
+    // fragments start in raster order.
     offsets.clear();
     offsets.resize(n + 1, 0);
-    opaque.for_each_in_front_at(prep, tile, list, |j, i, _, _, _, k| {
+    opaque.for_each_in_front_at(prep, tile, list, |j, i, x, y, _, k| {
         if !over {
             offsets[i + 1] += 1;
-            pixel.push(i as u16);
-            key.push(k & !0xffff_ffff | j as u64);
+            let r = key.len();
+            if runs.last().is_none_or(|&(rj, _)| rj != j as u32) {
+                runs.push((j as u32, r as u32));
+            }
+            pixel.push(((y - tile.y0) << 8 | (x - tile.x0)) as u16);
+            let low = if any_varying { r } else { j };
+            key.push(k & !0xffff_ffff | low as u64);
             over = key.len() % 4096 == 0 && need(key.len()) > budget;
         }
     });
@@ -170,7 +204,8 @@ fn resolve_tile(
     // `offsets[p]` walks pixel p's slice and ends at its end (the next
     // pixel's start), so the offsets are shifted back afterwards.
     for (&p, &k) in pixel.iter().zip(key.iter()) {
-        let o = &mut offsets[p as usize];
+        let i = (p >> 8) as usize * w as usize + (p & 0xff) as usize;
+        let o = &mut offsets[i];
         keys[*o as usize] = k;
         *o += 1;
     }
@@ -183,100 +218,50 @@ fn resolve_tile(
     }
     stages.sort_ms = ms(t);
     let t = Instant::now();
-    // A triangle whose colour is constant is shaded once per tile, not
-    // once per fragment (the same values: `shade` takes the same path).
-    constant.clear();
-    let mut colours = ConstantColours::default();
-    constant.extend(list.iter().map(|&s| {
-        let sub = &prep.subs[s as usize];
-        colours
-            .get(prep, sub, params)
-            .map(|(color, opacity)| Fragment {
-                color,
-                opacity,
-                depth: 0.0,
-                prim: sub.prim,
-            })
-    }));
-    // The others are shaded up to `LANES` at a time, a batch being
-    // fragments of one screen triangle (`shade::shade_lanes`): grouped by
-    // list position with a counting sort, then written back by key index.
-    let position = |k: u64| (k & 0xffff_ffff) as usize;
-    // (A tile of constant colours only, as in an unlit scene, skips the
-    // two passes over its keys: every run is empty.)
-    let any_varying = constant.iter().any(Option::is_none);
-    starts.clear();
-    starts.resize(list.len() + 1, 0);
-    if any_varying {
-        for &k in keys.iter() {
-            if constant[position(k)].is_none() {
-                starts[position(k) + 1] += 1;
-            }
-        }
-        for j in 0..list.len() {
-            starts[j + 1] += starts[j];
-        }
-    }
-    varying.clear();
-    varying.resize(starts[list.len()] as usize, (0, 0));
+    // The fragments in raster order: a run of one list position is one
+    // surface, shaded up to `LANES` at a time (`shade::shade_lanes`), or
+    // its constant with each key's depth.
+    let low = |k: u64| (k & 0xffff_ffff) as usize;
     shaded.clear();
-    shaded.resize(
-        if varying.is_empty() { 0 } else { total },
-        Fragment::default(),
-    );
-    for i in (0..n).filter(|_| any_varying) {
-        for idx in offsets[i]..offsets[i + 1] {
-            let j = position(keys[idx as usize]);
-            if constant[j].is_none() {
-                varying[starts[j] as usize] = (idx, i as u16);
-                starts[j] += 1;
+    if any_varying {
+        shaded.resize(total, Fragment::default());
+        for (q, &(j, start)) in runs.iter().enumerate() {
+            let end = runs.get(q + 1).map_or(total, |r| r.1 as usize);
+            let start = start as usize;
+            if let Some(c) = constant[j as usize] {
+                for (f, &k) in shaded[start..end].iter_mut().zip(&key[start..end]) {
+                    *f = Fragment {
+                        depth: f32::from_bits((k >> 32) as u32),
+                        ..c
+                    };
+                }
+                continue;
+            }
+            let sub = &prep.subs[list[j as usize] as usize];
+            for b in (start..end).step_by(LANES) {
+                let e = (b + LANES).min(end);
+                let mut at = [(0u32, 0u32); LANES];
+                for (a, &p) in at.iter_mut().zip(&pixel[b..e]) {
+                    *a = (tile.x0 + (p & 0xff) as u32, tile.y0 + (p >> 8) as u32);
+                }
+                shade_lanes(prep, sub, &at[..e - b], params, &mut shaded[b..e]);
             }
         }
-    }
-    // `starts[j]` now ends position j's run (the next one's start).
-    let mut begin = 0;
-    for (j, &end) in starts[..list.len()].iter().enumerate() {
-        let sub = &prep.subs[list[j] as usize];
-        for batch in varying[begin as usize..end as usize].chunks(LANES) {
-            let mut at = [(0u32, 0u32); LANES];
-            for (a, &(_, i)) in at.iter_mut().zip(batch) {
-                *a = (
-                    tile.x0 + i as u32 % tile.width(),
-                    tile.y0 + i as u32 / tile.width(),
-                );
-            }
-            let mut out = [Fragment::default(); LANES];
-            shade_lanes(
-                prep,
-                sub,
-                &at[..batch.len()],
-                params,
-                &mut out[..batch.len()],
-            );
-            for (f, &(idx, _)) in out.iter().zip(batch) {
-                shaded[idx as usize] = *f;
-            }
-        }
-        begin = end;
     }
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
-        // `resolve_sorted` takes the keys in order, so the index of the
-        // key it asks for is `start` plus the calls so far.
-        let mut idx = start;
-        let acc = resolve_sorted(&keys[start..end], |k| {
-            let j = position(k);
-            let f = match constant[j] {
-                Some(f) => Fragment {
+        let acc = if any_varying {
+            resolve_sorted(&keys[start..end], |k| shaded[low(k)])
+        } else {
+            resolve_sorted(&keys[start..end], |k| {
+                let c = constant[low(k)].expect("every triangle of the tile is constant");
+                Fragment {
                     depth: f32::from_bits((k >> 32) as u32),
-                    ..f
-                },
-                None => shaded[idx],
-            };
-            idx += 1;
-            f
-        });
+                    ..c
+                }
+            })
+        };
         pixels.push(finish(acc, opaque.base[i]));
     }
     stages.shade_ms = ms(t);
