@@ -47,16 +47,6 @@ pub struct V3 {
 }
 
 impl V3 {
-    /// The same vector in every lane.
-    #[inline(always)]
-    pub fn splat(v: Vec3) -> V3 {
-        V3 {
-            x: [v.x; LANES],
-            y: [v.y; LANES],
-            z: [v.z; LANES],
-        }
-    }
-
     /// Lane `i`.
     #[inline(always)]
     pub fn get(&self, i: usize) -> Vec3 {
