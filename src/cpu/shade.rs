@@ -12,7 +12,9 @@ use crate::shading::interpolate::{
 use crate::shading::lanes::{illuminate_wide, Isa, Lanes, LANES, V3, W3};
 use crate::shading::opacity::slab_opacity;
 use crate::shading::opacity::OpacityModel;
-use crate::shading::simd::{Avx2, Scalar, Sse2, Wide, F8};
+#[cfg(target_arch = "x86_64")]
+use crate::shading::simd::{Avx2, Sse2};
+use crate::shading::simd::{Scalar, Wide, F8};
 use crate::shading::{
     illumination::illuminate_prepared, make_fragment, path_factor, surface_albedo,
     surface_radiance, Reflectance,
@@ -346,6 +348,7 @@ pub fn shade_lanes_with(
             // no memory but through its safe arguments.
             unsafe { phong_lanes_avx2(w, prep, sub, at, params, out) }
         }
+        #[cfg(target_arch = "x86_64")]
         Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
             phong_lanes(Sse2::new().expect("checked"), prep, sub, at, params, out)
         }

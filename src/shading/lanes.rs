@@ -24,7 +24,9 @@ use super::illumination::{
     Reflectance,
 };
 pub use super::simd::Isa;
-use super::simd::{Avx2, Scalar, Sse2, Wide, F8, M8};
+#[cfg(target_arch = "x86_64")]
+use super::simd::{Avx2, Sse2};
+use super::simd::{Scalar, Wide, F8, M8};
 use crate::scene::Illumination;
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -305,6 +307,7 @@ pub fn illuminate_lanes(
             // `on_avx2`'s target feature requires.
             unsafe { on_avx2(w, model, lights, args, live) }
         }
+        #[cfg(target_arch = "x86_64")]
         Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
             on(Sse2::new().expect("checked"), model, lights, args, live)
         }

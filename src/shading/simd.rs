@@ -808,11 +808,14 @@ mod tests {
         for (a, b) in pairs() {
             let want = reference(a, b);
             let mut got = vec![("scalar", run(Scalar, a, b))];
-            if let Some(w) = Sse2::new() {
-                got.push(("sse2", run(w, a, b)));
-            }
-            if let Some(w) = Avx2::new() {
-                got.push(("avx2", run(w, a, b)));
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(w) = Sse2::new() {
+                    got.push(("sse2", run(w, a, b)));
+                }
+                if let Some(w) = Avx2::new() {
+                    got.push(("avx2", run(w, a, b)));
+                }
             }
             for (isa, g) in &got {
                 for (w, g) in want.iter().zip(g) {
@@ -848,11 +851,14 @@ mod tests {
         assert_eq!(want[1], 0b1011_0101);
         assert_eq!(want[2], 0);
         assert_eq!(want[4..14], [0, 1, 3, 7, 15, 31, 63, 127, 255, 255]);
-        if let Some(w) = Sse2::new() {
-            assert_eq!(masks(w), want, "sse2");
-        }
-        if let Some(w) = Avx2::new() {
-            assert_eq!(masks(w), want, "avx2");
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(w) = Sse2::new() {
+                assert_eq!(masks(w), want, "sse2");
+            }
+            if let Some(w) = Avx2::new() {
+                assert_eq!(masks(w), want, "avx2");
+            }
         }
     }
 }
