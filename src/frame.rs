@@ -58,8 +58,10 @@ pub struct AbufferStages {
     pub place_ms: f64,
     /// Sorting every pixel's keys.
     pub sort_ms: f64,
-    /// Shading each fragment and compositing front to back.
+    /// Shading each fragment (in raster order).
     pub shade_ms: f64,
+    /// Compositing each pixel's fragments front to back.
+    pub composite_ms: f64,
 }
 
 impl AbufferStages {
@@ -69,6 +71,7 @@ impl AbufferStages {
         self.place_ms += other.place_ms;
         self.sort_ms += other.sort_ms;
         self.shade_ms += other.shade_ms;
+        self.composite_ms += other.composite_ms;
     }
 }
 

@@ -14,9 +14,9 @@ fn opts(strategy: Strategy, backend: Backend) -> RenderOptions {
     }
 }
 
-/// The A-buffer's four timed parts, summed.
+/// The A-buffer's five timed parts, summed.
 fn parts(a: &oit::frame::AbufferStages) -> f64 {
-    a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms
+    a.raster_ms + a.place_ms + a.sort_ms + a.shade_ms + a.composite_ms
 }
 
 #[test]
@@ -36,13 +36,14 @@ fn cpu_frames_say_where_their_time_went() {
         a.place_ms,
         a.sort_ms,
         a.shade_ms,
+        a.composite_ms,
     ];
     assert!(all.iter().all(|v| v.is_finite() && *v >= 0.0), "{s:?}");
     // Nested intervals of one thread per tile: the parts cannot exceed the
     // whole (a part counted twice, or timed outside the tile, would).
     let sum = parts(&a);
     assert!(sum <= s.translucent_ms, "{sum} > {}", s.translucent_ms);
-    // And they are most of it, in the same unit: outside the four parts a
+    // And they are most of it, in the same unit: outside the five parts a
     // tile only sets up and hands back its buffers. A worker preempted
     // between two parts counts the wait in the whole alone, so one frame
     // can fall far below any fixed share on a loaded machine (a hundredth
@@ -74,7 +75,7 @@ fn cpu_frames_say_where_their_time_went() {
     // Something was rasterized and shaded, and every tile ran its opaque
     // pass (here without opaque geometry: its buffers and the background),
     // summed over the tiles (a sum that lost its terms would read 0).
-    assert!(a.shade_ms > 0.0 && a.raster_ms > 0.0 && f.stats.fragments > 0);
+    assert!(a.shade_ms > 0.0 && a.composite_ms > 0.0 && a.raster_ms > 0.0 && f.stats.fragments > 0);
     assert!(s.opaque_ms > 0.0 && s.translucent_ms > 0.0, "{s:?}");
 
     // Other strategies time their tile work as a whole.
@@ -110,7 +111,9 @@ fn throughput_prints_the_breakdown() {
         "raster pass",
         "place keys",
         "sort",
-        "shade+comp.",
+        "shade ",
+        "composite",
+        "lane-wise shading on",
         "ns of thread time per translucent fragment",
         "ns per triangle",
     ] {
@@ -119,6 +122,8 @@ fn throughput_prints_the_breakdown() {
     let json: serde_json::Value =
         serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
     assert!(json["stages"]["abuffer"]["shade_ms"].as_f64().unwrap() > 0.0);
+    assert!(json["stages"]["abuffer"]["composite_ms"].as_f64().unwrap() > 0.0);
+    assert!(["scalar", "sse2", "avx2"].contains(&json["simd"].as_str().unwrap()));
     assert!(json["ns_per_fragment"].as_f64().unwrap() > 0.0);
 }
 

@@ -248,6 +248,8 @@ fn resolve_tile(
             }
         }
     }
+    stages.shade_ms = ms(t);
+    let t = Instant::now();
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
@@ -264,7 +266,7 @@ fn resolve_tile(
         };
         pixels.push(finish(acc, opaque.base[i]));
     }
-    stages.shade_ms = ms(t);
+    stages.composite_ms = ms(t);
     Ok(TileOut {
         pixels,
         fragments: total as u64,

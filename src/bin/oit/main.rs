@@ -444,9 +444,14 @@ fn run(cli: Cli) -> Result<()> {
                 pct(a.sort_ms, thread)
             );
             println!(
-                "    shade+comp. {:>9.2} ms  {:>5.1}%",
+                "    shade       {:>9.2} ms  {:>5.1}%",
                 a.shade_ms,
                 pct(a.shade_ms, thread)
+            );
+            println!(
+                "    composite   {:>9.2} ms  {:>5.1}%",
+                a.composite_ms,
+                pct(a.composite_ms, thread)
             );
             println!("  gather        {:>9.2} ms", s.gather_ms);
             println!(
