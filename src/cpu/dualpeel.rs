@@ -19,6 +19,7 @@ use super::opaque::OpaqueTile;
 use super::peel::{min_key, Blocks, Cull, NEAR_REFRESH};
 use super::setup::Prepared;
 use super::shade::{depth_at, shade_each_pixel_once, ShadeParams};
+use super::spans::{for_each_span, wide};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::dualpeel::{is_candidate, join, FIRST_BACK, FIRST_FRONT};
@@ -124,16 +125,39 @@ pub(crate) fn dualpeel_with(
                 }
             }
             let before = candidates;
-            sub.tri
-                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                    let i = tile.local(x, y);
-                    let k = sort_key(depth_at(sub, e), s);
-                    if is_candidate(k, front[i], back[i], opaque.keys[i]) {
-                        candidates += 1;
-                        nearest[i] = nearest[i].min(k);
-                        farthest[i] = farthest[i].max(k);
-                    }
-                });
+            if !wide(sub, tile.x0, tile.x1) {
+                sub.tri
+                    .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                        let i = tile.local(x, y);
+                        let k = sort_key(depth_at(sub, e), s);
+                        if is_candidate(k, front[i], back[i], opaque.keys[i]) {
+                            candidates += 1;
+                            nearest[i] = nearest[i].min(k);
+                            farthest[i] = farthest[i].max(k);
+                        }
+                    });
+                return candidates > before || !culls;
+            }
+            for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
+                let r = tile.local(x0, y)..tile.local(x0, y) + depths.len();
+                let pixels = front[r.clone()]
+                    .iter()
+                    .zip(&back[r.clone()])
+                    .zip(&opaque.keys[r.clone()]);
+                let out = nearest[r.clone()].iter_mut().zip(&mut farthest[r]);
+                for ((&depth, (near, far)), ((&front, &back), &opaque)) in
+                    depths.iter().zip(out).zip(pixels)
+                {
+                    // Without a branch (so that it vectorises): a key that
+                    // is not a candidate leaves `nearest` and `farthest`
+                    // as they are.
+                    let k = sort_key(depth, s);
+                    let c = is_candidate(k, front, back, opaque);
+                    candidates += u64::from(c);
+                    *near = (*near).min(if c { k } else { u64::MAX });
+                    *far = (*far).max(if c { k } else { 0 });
+                }
+            });
             candidates > before || !culls
         });
         if first {

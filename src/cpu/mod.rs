@@ -21,6 +21,7 @@ pub mod peel;
 pub mod raster;
 pub mod setup;
 pub mod shade;
+pub mod spans;
 pub mod tiles;
 pub mod wboit;
 
@@ -310,13 +311,12 @@ fn zbuffer_tile(
     let mut fragments = 0;
     for &s in list {
         let sub = &prep.subs[s as usize];
-        sub.tri
-            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                if crate::fragment::sort_key(shade::depth_at(sub, e), s) < o.keys[tile.local(x, y)]
-                {
-                    fragments += 1;
-                }
-            });
+        spans::for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
+            let start = tile.local(x0, y);
+            for (&depth, &opaque) in depths.iter().zip(&o.keys[start..]) {
+                fragments += u64::from(crate::fragment::sort_key(depth, s) < opaque);
+            }
+        });
     }
     TileOut {
         pixels: o.base.clone(),

@@ -12,6 +12,7 @@
 use super::opaque::OpaqueTile;
 use super::setup::{Prepared, SubTri};
 use super::shade::{depth_at, shade_each_pixel_once, ShadeParams};
+use super::spans::{for_each_span, wide};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
@@ -166,15 +167,32 @@ pub(crate) fn peel_passes(
                 }
             }
             let before = candidates;
-            sub.tri
-                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                    let i = tile.local(x, y);
-                    let k = sort_key(depth_at(sub, e), s);
-                    if is_candidate(k, bound[i], opaque.keys[i]) {
-                        candidates += 1;
-                        nearest[i] = nearest[i].min(k);
-                    }
-                });
+            if !wide(sub, tile.x0, tile.x1) {
+                sub.tri
+                    .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                        let i = tile.local(x, y);
+                        let k = sort_key(depth_at(sub, e), s);
+                        if is_candidate(k, bound[i], opaque.keys[i]) {
+                            candidates += 1;
+                            nearest[i] = nearest[i].min(k);
+                        }
+                    });
+                return candidates > before || !culls;
+            }
+            for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
+                let start = tile.local(x0, y);
+                let end = start + depths.len();
+                let near = &mut nearest[start..end];
+                let pixels = bound[start..end].iter().zip(&opaque.keys[start..end]);
+                for ((&depth, n), (&bound, &opaque)) in depths.iter().zip(near).zip(pixels) {
+                    // Without a branch (so that it vectorises): a key that
+                    // is not a candidate leaves `nearest` as it is.
+                    let k = sort_key(depth, s);
+                    let c = is_candidate(k, bound, opaque);
+                    candidates += u64::from(c);
+                    *n = (*n).min(if c { k } else { u64::MAX });
+                }
+            });
             candidates > before || !culls
         });
         if first {

@@ -262,7 +262,120 @@ impl ScreenTri {
             }
         }
     }
+
+    /// Calls `f(px, py, mask, e)` for each run of up to [`SPAN`] pixels
+    /// of each row inside the rectangle, row by row: bit `i` of `mask` is
+    /// set where pixel `px + i` is covered, `e` are the edge values at `px`.
+    /// These are `raster`'s masks; `raster` keeps its own copy of the loop
+    /// with the per-pixel calls written in: through this function's
+    /// closure it cost 1.2% more instructions on the lit `spheres` preset
+    /// (callgrind), where small triangles make the per-run call count.
+    #[inline(always)]
+    fn masks(
+        &self,
+        rx0: u32,
+        ry0: u32,
+        rx1: u32,
+        ry1: u32,
+        mut f: impl FnMut(u32, u32, u64, [i64; 3]),
+    ) {
+        let (x0, x1) = (self.x0.max(rx0), self.x1.min(rx1));
+        let (y0, y1) = (self.y0.max(ry0), self.y1.min(ry1));
+        if x0 > x1 || y0 > y1 {
+            return;
+        }
+        let step = self.steps();
+        // And per row: `edge` is linear in the pixel's y, so each row's
+        // values at x0 are the row before's plus these, exactly in integers.
+        let x = self.x.map(i64::from);
+        let row_step = [
+            (x[0] - x[1]) * ONE,
+            (x[1] - x[2]) * ONE,
+            (x[2] - x[0]) * ONE,
+        ];
+        let b = self.bias.map(i64::from);
+        let mut row = self.edges_at(x0, y0);
+        for py in y0..=y1 {
+            let mut e = row;
+            for k in 0..3 {
+                row[k] += row_step[k];
+            }
+            // The row in runs of up to 64 pixels, the mask of covered
+            // pixels without a branch per pixel (a pixel is inside when
+            // each `e + bias` is non-negative, that is when their bitwise
+            // or is: the sign bit of the or is set when any sign bit is).
+            let mut px = x0;
+            loop {
+                let n = (x1 - px).min(SPAN as u32 - 1) + 1;
+                let mut t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]];
+                let mut mask = 0u64;
+                for i in 0..n {
+                    mask |= u64::from((t[0] | t[1] | t[2]) >= 0) << i;
+                    for k in 0..3 {
+                        t[k] += step[k];
+                    }
+                }
+                f(px, py, mask, e);
+                if x1 - px < SPAN as u32 {
+                    break;
+                }
+                let d = i64::from(n);
+                for k in 0..3 {
+                    e[k] += d * step[k];
+                }
+                px += n;
+            }
+        }
+    }
+
+    /// The per-pixel steps of the edge functions along a row (what
+    /// [`ScreenTri::spans`] adds per pixel to the edge values it gives).
+    #[inline]
+    pub fn steps(&self) -> [i64; 3] {
+        let y = self.y.map(i64::from);
+        [
+            (y[1] - y[0]) * ONE,
+            (y[2] - y[1]) * ONE,
+            (y[0] - y[2]) * ONE,
+        ]
+    }
+
+    /// The covered pixels of [`ScreenTri::raster`] in the same order, a
+    /// span at a time: `f(px, py, len, e)` says that pixels `px .. px +
+    /// len` of row `py` are covered and that `e` are the edge values at
+    /// `px` (pixel `px + d`'s are `e + d * steps()`). A row's covered
+    /// pixels are consecutive (each edge's inside is a half-line along the
+    /// row, and so is their intersection), so a span is the row's, or its
+    /// part in one run of [`SPAN`] pixels of a wider rectangle.
+    #[inline]
+    pub fn spans(
+        &self,
+        rx0: u32,
+        ry0: u32,
+        rx1: u32,
+        ry1: u32,
+        mut f: impl FnMut(u32, u32, u32, [i64; 3]),
+    ) {
+        let step = self.steps();
+        self.masks(rx0, ry0, rx1, ry1, |px, py, mask, e| {
+            if mask != 0 {
+                let first = mask.trailing_zeros();
+                let len = mask.count_ones();
+                debug_assert_eq!(mask >> first, u64::MAX >> (64 - len), "one span a run");
+                let d = i64::from(first);
+                f(
+                    px + first,
+                    py,
+                    len,
+                    [e[0] + d * step[0], e[1] + d * step[1], e[2] + d * step[2]],
+                );
+            }
+        });
+    }
 }
+
+/// The longest span [`ScreenTri::spans`] gives: one run of its masks.
+pub const SPAN: usize = 64;
 
 #[cfg(test)]
 mod tests {
@@ -295,9 +408,10 @@ mod tests {
         assert_eq!(grid[(6 * w + 6) as usize], 0);
     }
 
-    /// `raster`'s masks over runs of 64 pixels give what a test of every
-    /// pixel of the rectangle gives, the same pixels in the same order with
-    /// the same edge values: triangles small and large, thin, clockwise
+    /// `raster`'s masks over runs of 64 pixels, and `spans` expanded pixel
+    /// by pixel, give what a test of every pixel of the rectangle gives:
+    /// the same pixels in the same order with the same edge values,
+    /// triangles small and large, thin, clockwise
     /// and not, over rectangles narrower and wider than a run (64, 65 and
     /// 200 columns, offset so that runs start mid-triangle).
     #[test]
@@ -346,6 +460,20 @@ mod tests {
                     }
                 }
                 assert_eq!(got, want, "{t:?} over ({rx0}, {ry0})-({rx1}, {ry1})");
+                // And `spans`, expanded pixel by pixel.
+                let mut spans = Vec::new();
+                let step = t.steps();
+                t.spans(rx0, ry0, rx1, ry1, |x, y, len, e| {
+                    assert!(len >= 1 && len as usize <= SPAN);
+                    for d in 0..len {
+                        let d64 = i64::from(d);
+                        spans.push((x + d, y, std::array::from_fn(|k| e[k] + d64 * step[k])));
+                    }
+                });
+                assert_eq!(
+                    spans, want,
+                    "spans of {t:?} over ({rx0}, {ry0})-({rx1}, {ry1})"
+                );
             }
         }
         assert!(cases > 200, "{cases} triangles");

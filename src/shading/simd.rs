@@ -89,6 +89,19 @@ impl Isa {
     }
 }
 
+impl Isa {
+    /// Whether [`Isa::detected`] is AVX2 and the CPU runs it: where a
+    /// function compiled with `#[target_feature(enable = "avx2")]` may be
+    /// called. Such a twin of plain loops (`cpu::spans`) computes the
+    /// same values: Rust neither
+    /// fuses nor reassociates floating-point operations, so enabling AVX2
+    /// changes only which instructions carry out the same operations.
+    #[inline]
+    pub fn avx2() -> bool {
+        Isa::detected() == Isa::Avx2 && Isa::Avx2.available()
+    }
+}
+
 /// Eight lanes of `f32` and of conditions in one instruction set's
 /// registers: the operations the lane-wise fragment stage uses. `Self` is
 /// a token (a zero-sized value) that proves the instruction set runs.
