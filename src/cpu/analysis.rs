@@ -75,15 +75,14 @@ fn tile_census(
     let mut lists: Vec<Vec<u64>> = vec![Vec::new(); tile.len()];
     for &s in translucent {
         let sub = &prep.subs[s as usize];
-        super::spans::for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
-            let start = tile.local(x0, y);
-            for (d, &depth) in depths.iter().enumerate() {
-                let k = sort_key(depth, s);
-                if k < okeys[start + d] {
-                    lists[start + d].push(k);
+        sub.tri
+            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                let i = tile.local(x, y);
+                let k = sort_key(super::shade::depth_at(sub, e), s);
+                if k < okeys[i] {
+                    lists[i].push(k);
                 }
-            }
-        });
+            });
     }
     let mut c = Census::default();
     for (i, l) in lists.iter_mut().enumerate() {

@@ -14,8 +14,7 @@
 use super::opaque::OpaqueTile;
 use super::peel::peel_layers;
 use super::setup::Prepared;
-use super::shade::{shade_by_triangle, ShadeParams};
-use super::spans::for_each_span;
+use super::shade::{depth_at, shade_by_triangle, ShadeParams};
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::hybrid::Tail;
@@ -56,15 +55,14 @@ pub fn hybrid_tile(
         // list order) can have a fragment behind a pixel's K-th layer.
         for &s in &p.live {
             let sub = &prep.subs[s as usize];
-            for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
-                let start = tile.local(x0, y);
-                for (d, &depth) in depths.iter().enumerate() {
-                    let i = start + d;
-                    if is_candidate(sort_key(depth, s), p.bound[i], opaque.keys[i]) {
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let i = tile.local(x, y);
+                    let key = sort_key(depth_at(sub, e), s);
+                    if is_candidate(key, p.bound[i], opaque.keys[i]) {
                         todo.push((s, i as u32));
                     }
-                }
-            });
+                });
             if todo.len() >= TAIL_BATCH {
                 flush(&mut todo);
             }

@@ -311,6 +311,14 @@ fn zbuffer_tile(
     let mut fragments = 0;
     for &s in list {
         let sub = &prep.subs[s as usize];
+        if !spans::wide(sub, tile.x0, tile.x1) {
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let k = crate::fragment::sort_key(shade::depth_at(sub, e), s);
+                    fragments += u64::from(k < o.keys[tile.local(x, y)]);
+                });
+            continue;
+        }
         spans::for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
             let start = tile.local(x0, y);
             for (&depth, &opaque) in depths.iter().zip(&o.keys[start..]) {

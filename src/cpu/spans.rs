@@ -1,13 +1,17 @@
 //! A screen triangle's covered pixels a row span at a time, with their
 //! depths computed together.
 //!
-//! Every strategy's raster loop asks the same of each covered pixel first:
-//! its depth (`shade::depth_at`), from which its sort key. Along a row the
+//! Each pass of depth peeling and dual peeling (and the z-buffer's count
+//! of hidden fragments) asks of each covered pixel only its depth
+//! (`shade::depth_at`), its sort key and a comparison. Along a row the
 //! covered pixels are consecutive, so the rasterizer hands them on as
 //! spans ([`ScreenTri::spans`]) and [`for_each_span`] computes a span's
 //! depths in one loop that the compiler vectorises (four `f64` lanes with
 //! AVX2, chosen at run time like the fragment stage's lanes,
-//! [`crate::shading::simd::Isa`]).
+//! [`crate::shading::simd::Isa`]); the callers' loops over a span are
+//! branch-free, so they vectorise too. Callers whose per-fragment work is
+//! heavier (the A-buffer's pushes, shading) gained nothing from spans and
+//! keep `ScreenTri::raster`, as do triangles narrower than [`WIDE`].
 //!
 //! Exactness: pixel `px + d`'s edge values are the integers `e + d *
 //! step`. Here they are formed in `f64` as `e as f64 + d as f64 * step as

@@ -87,15 +87,13 @@ impl Isa {
             Isa::Avx2 => "avx2",
         }
     }
-}
 
-impl Isa {
     /// Whether [`Isa::detected`] is AVX2 and the CPU runs it: where a
     /// function compiled with `#[target_feature(enable = "avx2")]` may be
     /// called. Such a twin of plain loops (`cpu::spans`) computes the
-    /// same values: Rust neither
-    /// fuses nor reassociates floating-point operations, so enabling AVX2
-    /// changes only which instructions carry out the same operations.
+    /// same values: Rust neither fuses nor reassociates floating-point
+    /// operations, so enabling AVX2 changes only which instructions carry
+    /// out the same operations.
     #[inline]
     pub fn avx2() -> bool {
         Isa::detected() == Isa::Avx2 && Isa::Avx2.available()
