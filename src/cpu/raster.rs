@@ -377,6 +377,18 @@ impl ScreenTri {
 /// The longest span [`ScreenTri::spans`] gives: one run of its masks.
 pub const SPAN: usize = 64;
 
+/// Test support: xorshift64 numbers uniform in `[0, range)`, from `seed`.
+#[cfg(test)]
+pub(crate) fn uniform(seed: u64) -> impl FnMut(f32) -> f32 {
+    let mut state = seed;
+    move |range| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 * range
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -417,13 +429,7 @@ mod tests {
     #[test]
     fn masked_runs_are_the_per_pixel_test() {
         let (w, h) = (230u32, 120u32);
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = |range: f32| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 * range
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let mut cases = 0;
         for _ in 0..300 {
             let scale = [3.0, 40.0, 260.0][cases % 3];

@@ -178,7 +178,7 @@ fn spans<F: FnMut(u32, u32, &[f32])>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpu::raster::snap;
+    use crate::cpu::raster::{snap, uniform};
     use glam::Vec3;
 
     fn sub(x: [i64; 3], y: [i64; 3], z: [f32; 3], w: u32, h: u32) -> Option<SubTri> {
@@ -201,13 +201,7 @@ mod tests {
     #[test]
     fn span_depths_are_depth_at_bit_for_bit() {
         let (w, h) = (301u32, 173u32);
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = |range: f32| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 * range
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let (mut cases, mut pixels, mut far) = (0, 0usize, 0);
         for c in 0..600 {
             let scale = [2.0, 9.0, 60.0, 400.0, 60_000.0][c % 5];
