@@ -6,6 +6,7 @@
 //! * [`illumination`]: the BRDFs and the sum over lights.
 //! * [`lanes`]: the sum over lights for eight fragments of a surface at once.
 //! * [`simd`]: the eight lanes in SIMD registers, one implementation per instruction set.
+//! * [`transcendental`]: `pow`, `exp`, `log2`, `exp2` in `f32` operations, for one value and eight lanes alike.
 //! * [`opacity`]: exact and linearised opacity from optical depth.
 //! * [`texture`]: trilinear sampling over the mip chain.
 //!
@@ -17,6 +18,7 @@ pub mod lanes;
 pub mod opacity;
 pub mod simd;
 pub mod texture;
+pub mod transcendental;
 
 use crate::fragment::Fragment;
 use crate::scene::{AlphaMode, Material, Texture};

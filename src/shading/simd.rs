@@ -148,6 +148,27 @@ pub trait Wide: Copy + std::fmt::Debug {
     fn bits(self, m: Self::M) -> u32;
     /// The first `n` lanes true.
     fn first(self, n: usize) -> Self::M;
+    /// The bits of `a` shifted right by 23, as `f32`: the biased exponent
+    /// field (0 to 255) where `a`'s sign bit is clear (256 more where it
+    /// is set). Exact: the value is an integer below 2^9.
+    fn exponent(self, a: Self::F) -> Self::F;
+    /// `a`'s significand field under the exponent of 1.0: in `[1, 2)`.
+    fn mantissa(self, a: Self::F) -> Self::F;
+    /// `2^n` for a whole `n` in `[-126, 127]`, built from its bits (the
+    /// biased exponent `n + 127` shifted into place): exact. Other `n`
+    /// give bits that are unspecified but the same on every
+    /// implementation for whole `n` in `[-2^31, 2^31)`.
+    fn pow2i(self, n: Self::F) -> Self::F;
+
+    /// `a.min(b)` as Rust compiles it for x86-64 (the mirror of
+    /// [`Wide::max`]): `b` where `a` is NaN, else `b` where `b < a`, else
+    /// `a`.
+    #[inline(always)]
+    fn min(self, a: Self::F, b: Self::F) -> Self::F {
+        // `!(a <= a)` is `a` is NaN.
+        let pick_b = self.or(self.not(self.le(a, a)), self.lt(b, a));
+        self.select(pick_b, b, a)
+    }
 
     /// `x.clamp(lo, hi)` as `f32::clamp` computes it (`lo` where `x < lo`,
     /// then `hi` where `x > hi`; NaN stays NaN).
@@ -263,6 +284,21 @@ impl Wide for Scalar {
     #[inline(always)]
     fn first(self, n: usize) -> [u32; WIDTH] {
         each(|i| mask(i < n))
+    }
+    #[inline(always)]
+    fn exponent(self, a: Lanes) -> Lanes {
+        each(|i| (a[i].to_bits() >> 23) as f32)
+    }
+    #[inline(always)]
+    fn mantissa(self, a: Lanes) -> Lanes {
+        each(|i| f32::from_bits(a[i].to_bits() & 0x007f_ffff | 0x3f80_0000))
+    }
+    #[inline(always)]
+    fn pow2i(self, n: Lanes) -> Lanes {
+        // `as i32` truncates as `cvttps2dq` does for whole n in range
+        // (outside it both give unspecified but finite-width bits; the
+        // callers never pass such n).
+        each(|i| f32::from_bits(((n[i] as i32).wrapping_add(127) as u32) << 23))
     }
 }
 
@@ -422,6 +458,27 @@ mod x86 {
             let idx = self.load(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
             self.lt(idx, self.splat(n.min(WIDTH) as f32))
         }
+        #[inline(always)]
+        fn exponent(self, a: Self::F) -> Self::F {
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            a.map(|h| unsafe { _mm_cvtepi32_ps(_mm_srli_epi32::<23>(_mm_castps_si128(h))) })
+        }
+        #[inline(always)]
+        fn mantissa(self, a: Self::F) -> Self::F {
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            a.map(|h| unsafe {
+                let bits = _mm_and_si128(_mm_castps_si128(h), _mm_set1_epi32(0x007f_ffff));
+                _mm_castsi128_ps(_mm_or_si128(bits, _mm_set1_epi32(0x3f80_0000)))
+            })
+        }
+        #[inline(always)]
+        fn pow2i(self, n: Self::F) -> Self::F {
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            n.map(|h| unsafe {
+                let e = _mm_add_epi32(_mm_cvttps_epi32(h), _mm_set1_epi32(127));
+                _mm_castsi128_ps(_mm_slli_epi32::<23>(e))
+            })
+        }
     }
 
     /// One AVX2 register. Made only by [`Avx2::new`], where the CPU has
@@ -538,6 +595,31 @@ mod x86 {
             let idx = self.load(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
             self.lt(idx, self.splat(n.min(WIDTH) as f32))
         }
+        #[inline(always)]
+        fn exponent(self, a: __m256) -> __m256 {
+            avx!(_mm256_cvtepi32_ps(_mm256_srli_epi32::<23>(
+                _mm256_castps_si256(a)
+            )))
+        }
+        #[inline(always)]
+        fn mantissa(self, a: __m256) -> __m256 {
+            let bits = avx!(_mm256_and_si256(
+                _mm256_castps_si256(a),
+                _mm256_set1_epi32(0x007f_ffff)
+            ));
+            avx!(_mm256_castsi256_ps(_mm256_or_si256(
+                bits,
+                _mm256_set1_epi32(0x3f80_0000)
+            )))
+        }
+        #[inline(always)]
+        fn pow2i(self, n: __m256) -> __m256 {
+            let e = avx!(_mm256_add_epi32(
+                _mm256_cvttps_epi32(n),
+                _mm256_set1_epi32(127)
+            ));
+            avx!(_mm256_castsi256_ps(_mm256_slli_epi32::<23>(e)))
+        }
     }
 }
 
@@ -591,6 +673,38 @@ impl<W: Wide> F8<W> {
         F8 {
             w: self.w,
             v: self.w.max(self.v, o.v),
+        }
+    }
+    /// Per lane `f32::min` ([`Wide::min`]).
+    #[inline(always)]
+    pub fn min(self, o: Self) -> Self {
+        F8 {
+            w: self.w,
+            v: self.w.min(self.v, o.v),
+        }
+    }
+    /// Per lane [`Wide::exponent`].
+    #[inline(always)]
+    pub fn exponent(self) -> Self {
+        F8 {
+            w: self.w,
+            v: self.w.exponent(self.v),
+        }
+    }
+    /// Per lane [`Wide::mantissa`].
+    #[inline(always)]
+    pub fn mantissa(self) -> Self {
+        F8 {
+            w: self.w,
+            v: self.w.mantissa(self.v),
+        }
+    }
+    /// Per lane [`Wide::pow2i`].
+    #[inline(always)]
+    pub fn pow2i(self) -> Self {
+        F8 {
+            w: self.w,
+            v: self.w.pow2i(self.v),
         }
     }
     /// Per lane `f32::clamp(lo, hi)`.
@@ -782,6 +896,13 @@ mod tests {
                 std::hint::black_box(x).max(std::hint::black_box(y))
             }),
             f("clamp", &|x, _| x.clamp(0.0, 1.0)),
+            f("min", &|x, y| {
+                std::hint::black_box(x).min(std::hint::black_box(y))
+            }),
+            f("exponent", &|x, _| (x.to_bits() >> 23) as f32),
+            f("mantissa", &|x, _| {
+                f32::from_bits(x.to_bits() & 0x007f_ffff | 0x3f80_0000)
+            }),
             c("lt", &|x, y| x < y),
             c("le", &|x, y| x <= y),
             c("gt", &|x, y| x > y),
@@ -803,6 +924,9 @@ mod tests {
             ("sqrt".into(), bits(w.store(w.sqrt(x)))),
             ("max".into(), bits(w.store(w.max(x, y)))),
             ("clamp".into(), bits(w.store(w.clamp(x, 0.0, 1.0)))),
+            ("min".into(), bits(w.store(w.min(x, y)))),
+            ("exponent".into(), bits(w.store(w.exponent(x)))),
+            ("mantissa".into(), bits(w.store(w.mantissa(x)))),
             ("lt".into(), m(w.lt(x, y))),
             ("le".into(), m(w.le(x, y))),
             ("gt".into(), m(w.gt(x, y))),
@@ -835,7 +959,39 @@ mod tests {
                 }
             }
         }
-        assert!(checked >= 18 * 11, "{checked}");
+        assert!(checked >= 18 * 14, "{checked}");
+    }
+
+    /// `pow2i` is `2^n` exactly for every whole `n` in `[-126, 127]`, on
+    /// every implementation, and the implementations agree on whole `n`
+    /// outside that range too.
+    #[test]
+    fn pow2i_is_the_power_of_two() {
+        fn all<W: Wide>(w: W, ns: &[f32]) -> Vec<u32> {
+            ns.chunks(WIDTH)
+                .flat_map(|c| {
+                    let mut a = [0.0; WIDTH];
+                    a[..c.len()].copy_from_slice(c);
+                    w.store(w.pow2i(w.load(&a)))[..c.len()].to_vec()
+                })
+                .map(f32::to_bits)
+                .collect()
+        }
+        let inside: Vec<f32> = (-126..=127).map(|n| n as f32).collect();
+        let want: Vec<u32> = (-126..=127).map(|n| 2f32.powi(n).to_bits()).collect();
+        assert_eq!(all(Scalar, &inside), want);
+        let outside = [-127.0, -150.0, 128.0, 255.0, -1e9, 2e9];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(w) = Sse2::new() {
+                assert_eq!(all(w, &inside), want, "sse2");
+                assert_eq!(all(w, &outside), all(Scalar, &outside), "sse2");
+            }
+            if let Some(w) = Avx2::new() {
+                assert_eq!(all(w, &inside), want, "avx2");
+                assert_eq!(all(w, &outside), all(Scalar, &outside), "avx2");
+            }
+        }
     }
 
     /// Masks: `and`, `or`, `not`, `bits`, `first` and `select` agree
