@@ -19,6 +19,7 @@
 //! 4. No NaN: every division is guarded; light below the horizon (`n.l <= 0`)
 //!    contributes nothing; specular needs `n.v > 0`.
 
+use super::transcendental::{exp, pow};
 use crate::scene::{Illumination, Light};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -40,10 +41,18 @@ impl Reflectance {
     }
 }
 
+/// `x^5` as `x (x^2)^2`: the multiplications `powi(5)` compiles to,
+/// written out so that the lane-wise form (`lanes.rs`) is the same.
+#[inline(always)]
+pub fn fifth_power(x: f32) -> f32 {
+    let x2 = x * x;
+    x * (x2 * x2)
+}
+
 /// Schlick's Fresnel approximation.
 #[inline]
 pub fn fresnel_schlick(f0: Vec3, cos_theta: f32) -> Vec3 {
-    let m = (1.0 - cos_theta.clamp(0.0, 1.0)).powi(5);
+    let m = fifth_power(1.0 - cos_theta.clamp(0.0, 1.0));
     f0 + (Vec3::ONE - f0) * m
 }
 
@@ -53,7 +62,7 @@ pub fn beckmann(n_dot_h: f32, m: f32) -> f32 {
     let c2 = (n_dot_h * n_dot_h).max(1e-12);
     let tan2 = (1.0 - c2) / c2;
     let m2 = m * m;
-    (-tan2 / m2).exp() / (PI * m2 * c2 * c2)
+    exp(-tan2 / m2) / (PI * m2 * c2 * c2)
 }
 
 /// Cook-Torrance V-cavity geometric attenuation (masking and shadowing).
@@ -100,7 +109,7 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
             let r = 2.0 * nl * n - l;
             let rv = r.dot(v).max(0.0);
             let s = if nv > 0.0 {
-                ks * (shininess + 2.0) / (2.0 * PI) * rv.powf(shininess)
+                ks * (shininess + 2.0) / (2.0 * PI) * pow(rv, shininess)
             } else {
                 0.0
             };
@@ -113,7 +122,7 @@ pub fn brdf(model: &Illumination, n: Vec3, t: Vec3, b: Vec3, l: Vec3, v: Vec3) -
             kd, ks, shininess, ..
         } => {
             let s = if spec_ok {
-                ks * (shininess + 8.0) / (8.0 * PI) * nh.powf(shininess)
+                ks * (shininess + 8.0) / (8.0 * PI) * pow(nh, shininess)
             } else {
                 0.0
             };
@@ -174,7 +183,7 @@ pub fn cook_torrance_specular(
 #[inline(always)]
 pub fn ashikhmin_diffuse(rs: Vec3, rd: f32, nl: f32, nv: f32) -> Vec3 {
     let diffuse_scalar = 28.0 * rd / (23.0 * PI);
-    let lobe = |x: f32| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
+    let lobe = |x: f32| 1.0 - fifth_power(1.0 - 0.5 * x.max(0.0));
     (Vec3::ONE - rs) * (diffuse_scalar * lobe(nl) * lobe(nv))
 }
 
@@ -196,7 +205,7 @@ pub fn ashikhmin_specular(
     let hk = hk.max(1e-12);
     let e = ashikhmin_exponent(ht, hb, nu, nv_exp);
     let norm = ((nu + 1.0) * (nv_exp + 1.0)).sqrt() / (8.0 * PI);
-    let s = norm * nh.powf(e) / (hk * nl.max(nv));
+    let s = norm * pow(nh, e) / (hk * nl.max(nv));
     fresnel_schlick(rs, hk) * s
 }
 
@@ -389,7 +398,133 @@ mod tests {
         ]
     }
 
+    /// `brdf` in `f64` with the C library's `powf` and `exp`, from the
+    /// same `f32` vectors: the oracle for the `f32` path and its own
+    /// `transcendental::pow`/`exp`. Returns the diffuse and specular
+    /// factors and the effective exponent (how much a relative error of
+    /// the cosine the lobe is a power of grows in the lobe).
+    fn brdf_f64(
+        model: &Illumination,
+        n: Vec3,
+        t: Vec3,
+        b: Vec3,
+        l: Vec3,
+        v: Vec3,
+    ) -> ([f64; 3], [f64; 3], f64) {
+        use std::f64::consts::PI;
+        let d = |a: Vec3| [a.x as f64, a.y as f64, a.z as f64];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let (n, t, b, l, v) = (d(n), d(t), d(b), d(l), d(v));
+        let (nl, nv) = (dot(n, l), dot(n, v));
+        let zero = ([0.0; 3], [0.0; 3], 0.0);
+        if nl <= 0.0 {
+            return zero;
+        }
+        let hs = [l[0] + v[0], l[1] + v[1], l[2] + v[2]];
+        let len = dot(hs, hs).sqrt();
+        let h = hs.map(|c| c / len);
+        let spec_ok = nv > 0.0;
+        let nh = dot(n, h).max(0.0);
+        let fresnel =
+            |f0: Vec3, c: f64| d(f0).map(|f| f + (1.0 - f) * (1.0 - c.clamp(0.0, 1.0)).powi(5));
+        match *model {
+            Illumination::Phong {
+                kd, ks, shininess, ..
+            } => {
+                let r = [0, 1, 2].map(|i| 2.0 * nl * n[i] - l[i]);
+                let rv = dot(r, v).max(0.0);
+                let sh = shininess as f64;
+                let s = if spec_ok {
+                    ks as f64 * (sh + 2.0) / (2.0 * PI) * rv.powf(sh)
+                } else {
+                    0.0
+                };
+                ([kd as f64 / PI; 3], [s; 3], sh)
+            }
+            Illumination::BlinnPhong {
+                kd, ks, shininess, ..
+            } => {
+                let sh = shininess as f64;
+                let s = if spec_ok {
+                    ks as f64 * (sh + 8.0) / (8.0 * PI) * nh.powf(sh)
+                } else {
+                    0.0
+                };
+                ([kd as f64 / PI; 3], [s; 3], sh)
+            }
+            Illumination::CookTorrance { roughness, f0, kd } => {
+                let m2 = roughness as f64 * roughness as f64;
+                let c2 = (nh * nh).max(1e-12);
+                let vh = dot(v, h).max(0.0);
+                let dd = (-(1.0 - c2) / c2 / m2).exp() / (PI * m2 * c2 * c2);
+                let g = (2.0 * nh * nv / vh.max(1e-12))
+                    .min(2.0 * nh * nl / vh.max(1e-12))
+                    .min(1.0);
+                let k = dd * g / (4.0 * nl * nv).max(1e-12);
+                let s = if spec_ok {
+                    fresnel(f0, vh).map(|f| f * k)
+                } else {
+                    [0.0; 3]
+                };
+                ([kd as f64 / PI; 3], s, 2.0 / (c2 * m2) + 4.0)
+            }
+            Illumination::AshikhminShirley {
+                nu,
+                nv: nv_exp,
+                rs,
+                rd,
+            } => {
+                let (nu, nve) = (nu as f64, nv_exp as f64);
+                let lobe = |x: f64| 1.0 - (1.0 - 0.5 * x.max(0.0)).powi(5);
+                let diffuse =
+                    d(rs).map(|r| 28.0 * rd as f64 / (23.0 * PI) * (1.0 - r) * lobe(nl) * lobe(nv));
+                let (ht, hb) = (dot(h, t), dot(h, b));
+                let sum = ht * ht + hb * hb;
+                let e = if sum < 1e-12 {
+                    0.5 * (nu + nve)
+                } else {
+                    (nu * ht * ht + nve * hb * hb) / sum
+                };
+                let hk = dot(h, l).max(1e-12);
+                let k =
+                    ((nu + 1.0) * (nve + 1.0)).sqrt() / (8.0 * PI) * nh.powf(e) / (hk * nl.max(nv));
+                let s = if spec_ok {
+                    fresnel(rs, hk).map(|f| f * k)
+                } else {
+                    [0.0; 3]
+                };
+                (diffuse, s, e + 5.0)
+            }
+        }
+    }
+
     proptest! {
+        /// The `f32` BRDFs, with `transcendental::pow` and `exp`, against
+        /// the `f64` formulas with the C library's: the cosines carry a
+        /// few `f32` roundings (2^-21 relative), which a lobe that is a
+        /// power `y` of its cosine multiplies by `y`; `pow` adds at most
+        /// 2^-22 (1 + |y log2 x|) (below 2^-16 for every lobe here); the
+        /// rest of the chain is a dozen roundings (2^-20).
+        #[test]
+        fn every_model_is_its_formula_in_f64(t1 in 0.0f32..1.55, p1 in 0.0f32..std::f32::consts::TAU, t2 in 0.0f32..1.55, p2 in 0.0f32..std::f32::consts::TAU) {
+            let (n, t, b) = (Vec3::Z, Vec3::X, Vec3::Y);
+            let (l, v) = (unit(t1, p1), unit(t2, p2));
+            // Away from the thresholds where f32 and f64 may branch apart.
+            prop_assume!(l.z > 1e-3 && v.z > 1e-3);
+            for m in models() {
+                let got = brdf(&m, n, t, b, l, v);
+                let (dw, sw, y) = brdf_f64(&m, n, t, b, l, v);
+                let tol = 2f64.powi(-20) + y * 2f64.powi(-21) + 2f64.powi(-16);
+                for c in 0..3 {
+                    for (g, w) in [(got.diffuse[c] as f64, dw[c]), (got.specular[c] as f64, sw[c])] {
+                        // Relative, or absolute below 1e-30 (where f32
+                        // flushes the power to 0).
+                        prop_assert!((g - w).abs() <= tol * w.abs() + 1e-30, "{} channel {c}: {g:e} against {w:e} (tolerance {tol:e})", m.name());
+                    }
+                }
+            }
+        }
+
         #[test]
         fn non_negative_and_reciprocal(t1 in 0.0f32..1.55, p1 in 0.0f32..std::f32::consts::TAU, t2 in 0.0f32..1.55, p2 in 0.0f32..std::f32::consts::TAU) {
             let (n, t, b) = (Vec3::Z, Vec3::X, Vec3::Y);
@@ -400,7 +535,8 @@ mod tests {
                 prop_assert!(f.diffuse.min_element() >= 0.0 && f.specular.min_element() >= 0.0, "{m:?}");
                 prop_assert!(f.diffuse.is_finite() && f.specular.is_finite());
                 // Reciprocity up to f32 rounding of the two evaluation orders:
-                // relative 1e-4 covers powf of large exponents near 1.
+                // relative 1e-4 covers `pow` of large exponents near 1
+                // (`transcendental::pow`: 2^-22 (1 + |y log2 x|)).
                 let tol = |a: Vec3| 1e-4 * a.abs().max_element().max(1e-6);
                 prop_assert!((f.diffuse - g.diffuse).abs().max_element() <= tol(f.diffuse), "{m:?} {f:?} {g:?}");
                 prop_assert!((f.specular - g.specular).abs().max_element() <= tol(f.specular), "{m:?} {f:?} {g:?}");
@@ -495,8 +631,9 @@ mod tests {
     /// `sqrt((nu + 1)(nv + 1)) / (8 pi) (n.h)^e / ((h.l) max(n.l, n.v))
     /// F(h.l)`, `F` Schlick's and `e` the exponent of
     /// `ashikhmin_exponent_is_the_papers`, for directions of an orthonormal
-    /// frame `n = z`, `t = x`, `b = y`. f32 `powf` of exponents up to 100
-    /// and a division: 1e-4 relative, far below the lobe's changes.
+    /// frame `n = z`, `t = x`, `b = y`. `transcendental::pow` of exponents
+    /// up to 100 (`2^-22 (1 + |y log2 x|)`, below 3e-6 here) and a
+    /// division: 1e-4 relative, far below the lobe's changes.
     #[test]
     fn ashikhmin_specular_is_the_papers() {
         let (rs, nu, nv_exp) = (Vec3::new(0.05, 0.4, 0.9), 100.0f32, 10.0f32);

@@ -11,22 +11,21 @@
 //! set runs it (`tests/shading.rs` and the property test below check it
 //! against the scalar path over every model, light kind, lane count and
 //! [`Isa`]). What changes is the schedule: eight square roots and
-//! divisions in one instruction instead of a dependent chain.
-//! Transcendentals (`powf`, `exp`) and the Cook-Torrance and
-//! Ashikhmin-Shirley lobes are still evaluated lane by lane, by the scalar
-//! path's own functions, on the lanes that need them.
+//! divisions in one instruction instead of a dependent chain. The lobes
+//! of every model are lane-wise too: their powers and exponentials are
+//! [`super::transcendental`]'s, whose lane-wise and one-value forms agree
+//! bit for bit (the C library's `powf` and `expf`, which the scalar path
+//! called before, have no lane-wise form).
 //!
 //! The model is one for all lanes (a batch is one surface), so the
 //! `match` on it is outside the lane loops.
 
-use super::illumination::{
-    ambient_weight, ashikhmin_diffuse, ashikhmin_specular, cook_torrance_specular, PreparedLight,
-    Reflectance,
-};
+use super::illumination::{ambient_weight, PreparedLight, Reflectance};
 pub use super::simd::Isa;
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Sse2};
 use super::simd::{Scalar, Wide, F8, M8};
+use super::transcendental::{exp_wide, pow_wide};
 use crate::scene::Illumination;
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -378,23 +377,57 @@ pub fn illuminate_wide<W: Wide>(
     (diffuse, specular)
 }
 
-/// Per lane `f(i)` where bit `i` of `on` is set, else `Vec3::ZERO`: the
-/// scalar lobes, lane by lane.
+/// `x^5` per lane as [`illumination::fifth_power`]: `x (x^2)^2`.
+///
+/// [`illumination::fifth_power`]: super::illumination::fifth_power
 #[inline(always)]
-fn per_lane<W: Wide>(w: W, on: M8<W>, mut f: impl FnMut(usize) -> Vec3) -> W3<W> {
-    let bits = on.bits();
-    let mut out = V3::default();
-    for i in 0..LANES {
-        if bits >> i & 1 != 0 {
-            out.set(i, f(i));
-        }
+fn fifth_power<W: Wide>(x: F8<W>) -> F8<W> {
+    let x2 = x * x;
+    x * (x2 * x2)
+}
+
+/// [`illumination::fresnel_schlick`] per lane: `f0 + (1 - f0) m`,
+/// `m = (1 - cos.clamp(0, 1))^5`, per channel.
+///
+/// [`illumination::fresnel_schlick`]: super::illumination::fresnel_schlick
+#[inline(always)]
+fn fresnel_wide<W: Wide>(w: W, f0: Vec3, cos: F8<W>) -> W3<W> {
+    let m = fifth_power(F8::splat(w, 1.0) - cos.clamp(0.0, 1.0));
+    W3 {
+        x: F8::splat(w, f0.x) + F8::splat(w, 1.0 - f0.x) * m,
+        y: F8::splat(w, f0.y) + F8::splat(w, 1.0 - f0.y) * m,
+        z: F8::splat(w, f0.z) + F8::splat(w, 1.0 - f0.z) * m,
     }
-    out.load(w)
+}
+
+/// Ashikhmin-Shirley's diffuse lobe per lane: `1 - (1 - x.max(0) / 2)^5`
+/// (`0.5 * x.max(0)`, as `ashikhmin_diffuse`).
+#[inline(always)]
+fn ashikhmin_lobe<W: Wide>(w: W, x: F8<W>) -> F8<W> {
+    let one = F8::splat(w, 1.0);
+    one - fifth_power(one - F8::splat(w, 0.5) * x.max(F8::splat(w, 0.0)))
+}
+
+/// `s` where `on`, else 0, in all three channels.
+#[inline(always)]
+fn grey_where<W: Wide>(w: W, on: M8<W>, s: F8<W>) -> W3<W> {
+    let s = on.select(s, F8::splat(w, 0.0));
+    W3 { x: s, y: s, z: s }
+}
+
+/// `v` where `on`, else 0.
+#[inline(always)]
+fn where_on<W: Wide>(w: W, on: M8<W>, v: &W3<W>) -> W3<W> {
+    W3::select(on, v, &W3::splat(w, Vec3::ZERO))
 }
 
 /// [`illumination::brdf`] per lane where `on` (lanes where not `n.l <= 0`),
 /// given `nl = n.l`: the diffuse and specular factors; other lanes are
-/// unspecified.
+/// unspecified. Each lobe is its scalar function's expression
+/// (`illumination.rs`: `cook_torrance_specular` with `beckmann` and
+/// `geometric_attenuation`, `ashikhmin_diffuse`, `ashikhmin_specular`
+/// with `ashikhmin_exponent`) in its order; where the scalar function
+/// branches, both sides are computed and selected.
 ///
 /// [`illumination::brdf`]: super::illumination::brdf
 #[allow(clippy::too_many_arguments)]
@@ -413,39 +446,58 @@ fn brdf_wide<W: Wide>(
     let zero = F8::splat(w, 0.0);
     let nv = n.dot(v);
     // h = (l + v).try_normalize(); spec_ok = nv > 0 && h.is_some();
-    // h = h.unwrap_or(n); nh = n.h.max(0) (taken lane by lane below).
+    // h = h.unwrap_or(n); nh = n.h.max(0).
     let (h, h_ok) = l.add(v).try_normalize_or(n);
     let spec_ok = on & h_ok & nv.gt(zero);
-    let nh_raw = n.dot(&h).store();
-    let (nl_m, nv_m) = (nl.store(), nv.store());
-    let grey = |s: f32| Vec3::splat(s);
+    let nh = n.dot(&h).max(zero);
     match *model {
         Illumination::Phong {
             kd, ks, shininess, ..
         } => {
-            // r = 2 nl n - l (`2.0 * nl * n - l`: (2 nl) times each of n).
-            let k2 = F8::splat(w, 2.0) * nl;
-            let r = n.scale(k2).sub(l);
-            let rv = r.dot(v).store();
-            let k = ks * (shininess + 2.0) / (2.0 * PI);
-            let s = per_lane(w, on & nv.gt(zero), |i| {
-                grey(k * rv[i].max(0.0).powf(shininess))
-            });
-            (W3::splat(w, Vec3::splat(kd / PI)), s)
+            // r = 2 nl n - l (`2.0 * nl * n - l`: (2 nl) times each of n);
+            // s = ks (shininess + 2) / (2 pi) rv.max(0)^shininess.
+            let r = n.scale(F8::splat(w, 2.0) * nl).sub(l);
+            let rv = r.dot(v).max(zero);
+            let c = ks * (shininess + 2.0) / (2.0 * PI);
+            let s = F8::splat(w, c) * pow_wide(rv, F8::splat(w, shininess));
+            (
+                W3::splat(w, Vec3::splat(kd / PI)),
+                grey_where(w, on & nv.gt(zero), s),
+            )
         }
         Illumination::BlinnPhong {
             kd, ks, shininess, ..
         } => {
-            let k = ks * (shininess + 8.0) / (8.0 * PI);
-            let s = per_lane(w, spec_ok, |i| grey(k * nh_raw[i].max(0.0).powf(shininess)));
-            (W3::splat(w, Vec3::splat(kd / PI)), s)
+            let c = ks * (shininess + 8.0) / (8.0 * PI);
+            let s = F8::splat(w, c) * pow_wide(nh, F8::splat(w, shininess));
+            (
+                W3::splat(w, Vec3::splat(kd / PI)),
+                grey_where(w, spec_ok, s),
+            )
         }
         Illumination::CookTorrance { roughness, f0, kd } => {
-            let vh = v.dot(&h).store();
-            let specular = per_lane(w, spec_ok, |i| {
-                cook_torrance_specular(f0, roughness, nl_m[i], nv_m[i], nh_raw[i].max(0.0), vh[i])
-            });
-            (W3::splat(w, Vec3::splat(kd / PI)), specular)
+            // cook_torrance_specular(f0, roughness, nl, nv, nh, v.h):
+            let vh = v.dot(&h).max(zero);
+            // beckmann(nh, roughness): c2 = (nh nh).max(1e-12),
+            // tan2 = (1 - c2) / c2, exp(-tan2 / m2) / (pi m2 c2 c2).
+            let c2 = (nh * nh).max(F8::splat(w, 1e-12));
+            let tan2 = (F8::splat(w, 1.0) - c2) / c2;
+            let m2 = roughness * roughness;
+            let d = exp_wide(F8::splat(w, -1.0) * tan2 / F8::splat(w, m2))
+                / (F8::splat(w, PI * m2) * c2 * c2);
+            let f = fresnel_wide(w, f0, vh);
+            // geometric_attenuation(nh, nv, nl, vh): vh' = vh.max(1e-12),
+            // (2 nh nv / vh').min(2 nh nl / vh').min(1).
+            let vhg = vh.max(F8::splat(w, 1e-12));
+            let g = (F8::splat(w, 2.0) * nh * nv / vhg)
+                .min(F8::splat(w, 2.0) * nh * nl / vhg)
+                .min(F8::splat(w, 1.0));
+            // f (d g / (4 nl nv).max(1e-12)).
+            let s = d * g / (F8::splat(w, 4.0) * nl * nv).max(F8::splat(w, 1e-12));
+            (
+                W3::splat(w, Vec3::splat(kd / PI)),
+                where_on(w, spec_ok, &f.scale(s)),
+            )
         }
         Illumination::AshikhminShirley {
             nu,
@@ -453,22 +505,31 @@ fn brdf_wide<W: Wide>(
             rs,
             rd,
         } => {
-            let diffuse = per_lane(w, on, |i| ashikhmin_diffuse(rs, rd, nl_m[i], nv_m[i]));
-            let (hl, ht, hb) = (h.dot(l).store(), h.dot(t).store(), h.dot(b).store());
-            let specular = per_lane(w, spec_ok, |i| {
-                ashikhmin_specular(
-                    rs,
-                    nu,
-                    nv_exp,
-                    nl_m[i],
-                    nv_m[i],
-                    nh_raw[i].max(0.0),
-                    hl[i],
-                    ht[i],
-                    hb[i],
-                )
-            });
-            (diffuse, specular)
+            // ashikhmin_diffuse(rs, rd, nl, nv): (1 - rs) (28 rd / (23 pi)
+            // lobe(nl) lobe(nv)), lobe(x) = 1 - (1 - x.max(0) / 2)^5.
+            let dsc = 28.0 * rd / (23.0 * PI);
+            let dl = F8::splat(w, dsc) * ashikhmin_lobe(w, nl) * ashikhmin_lobe(w, nv);
+            let one_minus = Vec3::ONE - rs;
+            let diffuse = W3 {
+                x: F8::splat(w, one_minus.x) * dl,
+                y: F8::splat(w, one_minus.y) * dl,
+                z: F8::splat(w, one_minus.z) * dl,
+            };
+            // ashikhmin_specular(rs, nu, nv, nl, nv, nh, h.l, h.t, h.b):
+            let hk = h.dot(l).max(F8::splat(w, 1e-12));
+            let (ht, hb) = (h.dot(t), h.dot(b));
+            // ashikhmin_exponent: t2 + b2 < 1e-12 ? (nu + nv) / 2 :
+            // (nu t2 + nv b2) / (t2 + b2).
+            let (t2, b2) = (ht * ht, hb * hb);
+            let sum = t2 + b2;
+            let e = sum.lt(F8::splat(w, 1e-12)).select(
+                F8::splat(w, 0.5 * (nu + nv_exp)),
+                (F8::splat(w, nu) * t2 + F8::splat(w, nv_exp) * b2) / sum,
+            );
+            let norm = ((nu + 1.0) * (nv_exp + 1.0)).sqrt() / (8.0 * PI);
+            let s = F8::splat(w, norm) * pow_wide(nh, e) / (hk * nl.max(nv));
+            let specular = fresnel_wide(w, rs, hk).scale(s);
+            (where_on(w, on, &diffuse), where_on(w, spec_ok, &specular))
         }
     }
 }

@@ -142,60 +142,73 @@ pub fn exp(x: f32) -> f32 {
     exp2(x * std::f32::consts::LOG2_E)
 }
 
+/// Each constant in every lane (a loop, not a closure: a closure is not
+/// always inlined, and out of line it is not compiled for the caller's
+/// instruction set).
+#[inline(always)]
+fn splat_all<W: Wide, const N: usize>(w: W, c: [f32; N]) -> [F8<W>; N] {
+    let mut out = [F8::splat(w, 0.0); N];
+    for (o, &c) in out.iter_mut().zip(&c) {
+        *o = F8::splat(w, c);
+    }
+    out
+}
+
 /// [`log2`] per lane: the same operations in the same order.
 #[inline(always)]
 pub fn log2_wide<W: Wide>(x: F8<W>) -> F8<W> {
     let w = x.token();
-    let k = |v: f32| F8::splat(w, v);
-    let sub = x.lt(k(f32::MIN_POSITIVE));
-    let xs = sub.select(x * k(SUBNORMAL_SCALE), x);
-    let bias = sub.select(k(150.0), k(127.0));
+    let sub = x.lt(F8::splat(w, f32::MIN_POSITIVE));
+    let xs = sub.select(x * F8::splat(w, SUBNORMAL_SCALE), x);
+    let bias = sub.select(F8::splat(w, 150.0), F8::splat(w, 127.0));
     let e = xs.exponent() - bias;
     let m = xs.mantissa();
-    let big = m.gt(k(std::f32::consts::SQRT_2));
-    let m = big.select(m * k(0.5), m);
-    let e = big.select(e + k(1.0), e);
-    let t = (m - k(1.0)) / (m + k(1.0));
+    let big = m.gt(F8::splat(w, std::f32::consts::SQRT_2));
+    let m = big.select(m * F8::splat(w, 0.5), m);
+    let e = big.select(e + F8::splat(w, 1.0), e);
+    let t = (m - F8::splat(w, 1.0)) / (m + F8::splat(w, 1.0));
     let t2 = t * t;
-    let [c1, c3, c5, c7, c9] = LOG2_SERIES.map(k);
+    let [c1, c3, c5, c7, c9] = splat_all(w, LOG2_SERIES);
     let p = t * (c1 + t2 * (c3 + t2 * (c5 + t2 * (c7 + t2 * c9))));
     let l = e + p;
-    let zero = x.le(k(0.0)) & x.ge(k(0.0));
-    let l = zero.select(k(f32::NEG_INFINITY), l);
-    let inf = x.ge(k(f32::INFINITY));
-    let l = inf.select(k(f32::INFINITY), l);
+    let zero = x.le(F8::splat(w, 0.0)) & x.ge(F8::splat(w, 0.0));
+    let l = zero.select(F8::splat(w, f32::NEG_INFINITY), l);
+    let inf = x.ge(F8::splat(w, f32::INFINITY));
+    let l = inf.select(F8::splat(w, f32::INFINITY), l);
     // NaN (`!(x <= x)`) or negative.
-    let bad = !x.le(x) | x.lt(k(0.0));
-    bad.select(k(f32::NAN), l)
+    let bad = !x.le(x) | x.lt(F8::splat(w, 0.0));
+    bad.select(F8::splat(w, f32::NAN), l)
 }
 
 /// [`exp2`] per lane: the same operations in the same order.
 #[inline(always)]
 pub fn exp2_wide<W: Wide>(t: F8<W>) -> F8<W> {
     let w = t.token();
-    let k = |v: f32| F8::splat(w, v);
     let tc = t.clamp(-127.0, 128.0);
-    let r = (tc + k(MAGIC)) - k(MAGIC);
+    let r = (tc + F8::splat(w, MAGIC)) - F8::splat(w, MAGIC);
     let f = tc - r;
-    let [c1, c2, c3, c4, c5, c6, c7] = EXP2_SERIES.map(k);
-    let p = k(1.0) + f * (c1 + f * (c2 + f * (c3 + f * (c4 + f * (c5 + f * (c6 + f * c7))))));
-    let n = r.min(k(127.0));
+    let [c1, c2, c3, c4, c5, c6, c7] = splat_all(w, EXP2_SERIES);
+    let p = F8::splat(w, 1.0)
+        + f * (c1 + f * (c2 + f * (c3 + f * (c4 + f * (c5 + f * (c6 + f * c7))))));
+    let n = r.min(F8::splat(w, 127.0));
     let scale = n.pow2i();
-    let extra = r.gt(k(127.0)).select(k(2.0), k(1.0));
+    let extra = r
+        .gt(F8::splat(w, 127.0))
+        .select(F8::splat(w, 2.0), F8::splat(w, 1.0));
     let v = p * scale * extra;
-    let v = t.lt(k(-126.0)).select(k(0.0), v);
-    t.ge(k(128.0)).select(k(f32::INFINITY), v)
+    let v = t.lt(F8::splat(w, -126.0)).select(F8::splat(w, 0.0), v);
+    t.ge(F8::splat(w, 128.0))
+        .select(F8::splat(w, f32::INFINITY), v)
 }
 
 /// [`pow`] per lane: the same operations in the same order.
 #[inline(always)]
 pub fn pow_wide<W: Wide>(x: F8<W>, y: F8<W>) -> F8<W> {
     let w = x.token();
-    let k = |v: f32| F8::splat(w, v);
     let v = exp2_wide(y * log2_wide(x));
-    let y0 = y.le(k(0.0)) & y.ge(k(0.0));
-    let x1 = x.le(k(1.0)) & x.ge(k(1.0));
-    (y0 | x1).select(k(1.0), v)
+    let y0 = y.le(F8::splat(w, 0.0)) & y.ge(F8::splat(w, 0.0));
+    let x1 = x.le(F8::splat(w, 1.0)) & x.ge(F8::splat(w, 1.0));
+    (y0 | x1).select(F8::splat(w, 1.0), v)
 }
 
 /// [`exp`] per lane: the same operations in the same order.
