@@ -362,6 +362,32 @@ fn the_fast_path_matches_the_reference_bit_for_bit() {
         ]);
     }
     scenes.push(("stack with vertex colours".into(), coloured));
+    // Tangents from the file, of both handednesses (w = -1 on every other
+    // vertex), on the anisotropic spheres: the lane-wise tangent frame's
+    // interpolated path. (The handedness flips the bitangent, which
+    // Ashikhmin-Shirley, the one model that reads the frame, only squares.)
+    let mut tangled = oit::scene::presets::build("spheres:count=4,segments=12").unwrap();
+    for m in &mut tangled.meshes {
+        let t = m
+            .normals
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let t = n.any_orthonormal_vector() + *n * 0.3;
+                t.extend(if i % 2 == 0 { 1.0 } else { -1.0 })
+            })
+            .collect();
+        m.tangents = Some(t);
+    }
+    scenes.push(("spheres with tangents of both signs".into(), tangled));
+    // No texture coordinates and no tangents: frames generated per fragment
+    // from the normal (`orthonormal_tangent`).
+    let mut untangled = oit::scene::presets::build("spheres:count=4,segments=12").unwrap();
+    for m in &mut untangled.meshes {
+        m.uvs = None;
+        m.tangents = None;
+    }
+    scenes.push(("spheres without texture coordinates".into(), untangled));
     let bits = fragment_bits;
     let mut compared = 0u64;
     let mut batches = [0u64; 9];

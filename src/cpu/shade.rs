@@ -9,7 +9,9 @@ use crate::shading::interpolate::{
     lerp3, orthonormal_tangent, perspective_correct, phong_normal, tangent_frame, uv_derivatives,
     UvDerivatives,
 };
-use crate::shading::lanes::{illuminate_wide, Isa, Lanes, LANES, V3, W3};
+use crate::shading::lanes::{
+    illuminate_wide, orthonormal_tangent_wide, tangent_frame_wide, Isa, Lanes, LANES, V3, W3,
+};
 use crate::shading::opacity::slab_opacity;
 use crate::shading::opacity::OpacityModel;
 #[cfg(target_arch = "x86_64")]
@@ -467,22 +469,24 @@ fn phong_lanes<W: Wide>(
     let face = W3::splat(w, t.face);
     let use_face = !len.ge(k(MIN_NORMAL_LENGTH)) | m.dot(&face).lt(k(0.0));
     let n = W3::select(use_face, &face, &m.div(len));
-    let (mut tan, mut bit) = (V3::default(), V3::default());
-    if mat.illumination.is_anisotropic() {
-        let n_m = n.store();
-        for i in 0..live {
-            let ni = n_m.get(i);
-            let (ti, bi) = match &prep.tangents[t.mesh as usize] {
-                Some(tg) => {
-                    let tv = lerp3(persp_m.get(i), tg[a], tg[b], tg[c]);
-                    tangent_frame(ni, tv.truncate(), tv.w)
-                }
-                None => tangent_frame(ni, orthonormal_tangent(ni), 1.0),
-            };
-            tan.set(i, ti);
-            bit.set(i, bi);
-        }
-    }
+    // The tangent frame, read by the anisotropic model only:
+    // tangent_frame(n, t, sign) of the interpolated tangent (lerp3 of the
+    // vertices' Vec4, its w the handedness), else of the generated one.
+    let zero3 = W3::splat(w, Vec3::ZERO);
+    let (tan, bit) = if mat.illumination.is_anisotropic() {
+        let (tv, sign) = match &prep.tangents[t.mesh as usize] {
+            Some(tg) => {
+                let (ta, tb, tc) = (tg[a], tg[b], tg[c]);
+                let tv = W3::lerp3(&persp, ta.truncate(), tb.truncate(), tc.truncate());
+                let tw = k(ta.w) * persp.x + k(tb.w) * persp.y + k(tc.w) * persp.z;
+                (tv, tw.lt(k(0.0)).select(k(-1.0), k(1.0)))
+            }
+            None => (orthonormal_tangent_wide(&n), k(1.0)),
+        };
+        tangent_frame_wide(&n, &tv, sign)
+    } else {
+        (zero3, zero3)
+    };
     // v = (eye - pos).try_normalize().unwrap_or(n).
     let (v, _) = pos.from_point(prep.eye).try_normalize_or(&n);
     let (diffuse, specular) = illuminate_wide(
@@ -491,8 +495,8 @@ fn phong_lanes<W: Wide>(
         &prep.prepared_lights,
         &pos,
         &n,
-        &tan.load(w),
-        &bit.load(w),
+        &tan,
+        &bit,
         &v,
         live,
     );

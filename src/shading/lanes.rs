@@ -202,6 +202,16 @@ impl<W: Wide> W3<W> {
         (W3::select(ok, &self.scale(rcp), fallback), ok)
     }
 
+    /// `glam::Vec3::cross` per lane.
+    #[inline(always)]
+    pub fn cross(&self, o: &Self) -> Self {
+        W3 {
+            x: self.y * o.z - o.y * self.z,
+            y: self.z * o.x - o.z * self.x,
+            z: self.x * o.y - o.x * self.y,
+        }
+    }
+
     /// The implementation's token.
     #[inline(always)]
     fn x_token(&self) -> W {
@@ -375,6 +385,41 @@ pub fn illuminate_wide<W: Wide>(
         specular = accumulate(&specular, &fs, &e, nl, on);
     }
     (diffuse, specular)
+}
+
+/// [`interpolate::orthonormal_tangent`] per lane: Duff et al.'s basis
+/// vector for unit normals `n`.
+///
+/// [`interpolate::orthonormal_tangent`]: super::interpolate::orthonormal_tangent
+#[inline(always)]
+pub fn orthonormal_tangent_wide<W: Wide>(n: &W3<W>) -> W3<W> {
+    let w = n.x.token();
+    let one = F8::splat(w, 1.0);
+    let minus = F8::splat(w, -1.0);
+    // sign = 1f32.copysign(n.z): -1 where the sign bit of n.z is set, which
+    // `exponent` counts as 256 (NaN and -0 included, as `copysign`).
+    let sign = n.z.exponent().ge(F8::splat(w, 256.0)).select(minus, one);
+    let a = minus / (sign + n.z);
+    let b = n.x * n.y * a;
+    W3 {
+        x: one + sign * n.x * n.x * a,
+        y: sign * b,
+        z: minus * sign * n.x,
+    }
+}
+
+/// [`interpolate::tangent_frame`] per lane: `t` made orthogonal to `n`
+/// (Gram-Schmidt; the generated tangent where that does not normalise)
+/// and the bitangent `sign * n x t`, `sign` being -1 or 1 per lane.
+///
+/// [`interpolate::tangent_frame`]: super::interpolate::tangent_frame
+#[inline(always)]
+pub fn tangent_frame_wide<W: Wide>(n: &W3<W>, t: &W3<W>, sign: F8<W>) -> (W3<W>, W3<W>) {
+    let d = n.dot(t);
+    let u = t.sub(&n.scale(d));
+    let (t, _) = u.try_normalize_or(&orthonormal_tangent_wide(n));
+    let b = n.cross(&t).scale(sign);
+    (t, b)
 }
 
 /// `x^5` per lane as [`illumination::fifth_power`]: `x (x^2)^2`.
@@ -572,6 +617,79 @@ mod tests {
                 rd: 0.8,
             },
         })
+    }
+
+    /// The lane-wise tangent frames are `interpolate`'s bit for bit: unit
+    /// normals all over the sphere (both signs of `n.z`, the poles, `-0`),
+    /// tangents in general position, parallel to `n` (the generated
+    /// fallback) and zero, both handednesses, on every instruction set.
+    #[test]
+    fn tangent_frames_are_the_scalar_ones_bit_for_bit() {
+        use crate::shading::interpolate::{orthonormal_tangent, tangent_frame};
+        fn frames<W: Wide>(w: W, n: &V3, t: &V3, sign: &[f32; LANES]) -> [[Vec3; 3]; LANES] {
+            let (n, t) = (n.load(w), t.load(w));
+            let g = orthonormal_tangent_wide(&n).store();
+            let (ft, fb) = tangent_frame_wide(&n, &t, F8::load(w, sign));
+            let (ft, fb) = (ft.store(), fb.store());
+            std::array::from_fn(|i| [g.get(i), ft.get(i), fb.get(i)])
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut cases: Vec<(Vec3, Vec3)> = vec![
+            (Vec3::Z, Vec3::X),
+            (-Vec3::Z, Vec3::X),
+            (Vec3::new(0.6, 0.8, 0.0), Vec3::Z),
+            (Vec3::new(0.6, 0.8, -0.0), Vec3::Z),
+            (Vec3::Y, Vec3::Y),
+            (Vec3::new(0.0, 0.6, -0.8), Vec3::ZERO),
+        ];
+        for k in 0..2000 {
+            let n = Vec3::new(next(), next(), next()).normalize_or(Vec3::Z);
+            let t = match k % 4 {
+                0 => n * 2.0,
+                _ => Vec3::new(next(), next(), next()),
+            };
+            cases.push((n, t));
+        }
+        let mut checked = 0;
+        for chunk in cases.chunks(LANES) {
+            let (mut n, mut t) = (V3::default(), V3::default());
+            let mut sign = [1.0; LANES];
+            for (i, &(ni, ti)) in chunk.iter().enumerate() {
+                n.set(i, ni);
+                t.set(i, ti);
+                sign[i] = if (checked + i) % 3 == 0 { -1.0 } else { 1.0 };
+            }
+            let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+            for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+                let got = match isa {
+                    #[cfg(target_arch = "x86_64")]
+                    Isa::Avx2 => frames(Avx2::new().expect("available"), &n, &t, &sign),
+                    #[cfg(target_arch = "x86_64")]
+                    Isa::Sse2 => frames(Sse2::new().expect("available"), &n, &t, &sign),
+                    _ => frames(Scalar, &n, &t, &sign),
+                };
+                for (i, &(ni, ti)) in chunk.iter().enumerate() {
+                    let (ft, fb) = tangent_frame(ni, ti, sign[i]);
+                    let want = [orthonormal_tangent(ni), ft, fb];
+                    for (g, w) in got[i].iter().zip(want) {
+                        assert_eq!(
+                            bits(*g),
+                            bits(w),
+                            "{isa:?}: n {ni}, t {ti}, sign {}",
+                            sign[i]
+                        );
+                    }
+                }
+            }
+            checked += chunk.len();
+        }
+        assert_eq!(checked, 2006);
     }
 
     proptest! {
