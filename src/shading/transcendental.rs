@@ -7,7 +7,7 @@
 //! for bit on every input and every instruction set (tested below); that
 //! is what keeps the lane-wise fragment stage equal to the reference. The
 //! C library's `powf` and `expf` cannot be called eight lanes at a time,
-//! and calling them lane by lane was a quarter of a lit frame's
+//! and calling them lane by lane (with the lobes around them) was a fifth of a lit frame's
 //! instructions.
 //!
 //! # Accuracy (tested below against `f64`)
@@ -25,7 +25,10 @@
 //!   (the size of the exponent: 2^-22 where the result is near 1,
 //!   `3 * 10^-5` where it is near the smallest normal `f32`). Against
 //!   the C library's correctly rounded `powf` this is the difference the
-//!   rendered pixels see (measured and bounded in `tests/shading.rs`).
+//!   rendered pixels see (each BRDF is held to its formula in `f64` with
+//!   the C library's functions by `illumination`'s
+//!   `every_model_is_its_formula_in_f64`; the README gives the largest
+//!   pixel difference measured on the presets).
 //! - [`exp`]`(x) = exp2(x log2 e)`: relative error at most
 //!   `2^-22 + 2^-24 |x log2 e|`.
 //!
