@@ -7,8 +7,8 @@
 //! for bit on every input and every instruction set (tested below); that
 //! is what keeps the lane-wise fragment stage equal to the reference. The
 //! C library's `powf` and `expf` cannot be called eight lanes at a time,
-//! and calling them lane by lane (with the lobes around them) was a fifth of a lit frame's
-//! instructions.
+//! and calling them lane by lane (with the lobes around them) was a fifth
+//! of a lit frame's instructions.
 //!
 //! # Accuracy (tested below against `f64`)
 //! - [`log2`]: `x = 2^e m` with `m` in `[sqrt(1/2), sqrt(2))`;
