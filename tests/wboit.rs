@@ -353,6 +353,90 @@ fn stats_are_the_tables(b: Backend) {
     }
 }
 
+/// Theorem (the paper's eq. 6 with the weights of eqs. 7-10): two
+/// layers of different colour and per-channel opacity at view distances
+/// 2 and 6 give `Σ w_i C_i / Σ w_i a_i · (1 - Π (1 - a_i))` over the
+/// base times `Π (1 - a_i)`, per channel, with `w_i = mean(a_i) · f(z_i)`
+/// evaluated in f64 from the paper's formulas. Each layer's premultiplied
+/// colour `C_i` and opacity `a_i` are read from the A-buffer rendering it
+/// alone over black and over white (so the test does not restate the
+/// shading stage). Colours differ per layer, so a wrong weight, or a
+/// scalar opacity that is not the mean, moves the average. Tolerance
+/// 2e-5: f32 rounding of a handful of operations on values near 1, and
+/// of the inverse projection `z(d)` (relative 1e-6 at these depths); a
+/// weight wrong by 1% moves the pixel by 1e-3 or more here.
+fn two_layers_are_the_papers_formula(b: Backend) {
+    let mut s = Scene {
+        camera: Some(camera()),
+        ..Scene::default()
+    };
+    let mut near = unlit(Vec3::new(0.9, 0.2, 0.4), 0.35);
+    near.absorption = Vec3::new(0.1, 0.6, 1.5);
+    near.thickness = 0.5;
+    let mut far = unlit(Vec3::new(0.1, 0.8, 0.3), 0.6);
+    far.absorption = Vec3::new(1.2, 0.05, 0.3);
+    far.thickness = 0.5;
+    push_quad(&mut s, -2.0, 4.0, near);
+    push_quad(&mut s, -6.0, 12.0, far);
+    let cam = camera();
+    let one = |i: usize, bg: f32| {
+        let mut alone = s.clone();
+        alone.meshes = vec![s.meshes[i].clone()];
+        let o = oit::RenderOptions {
+            background: [bg, bg, bg, 1.0],
+            ..opts(Strategy::ABuffer, W, H)
+        };
+        render_on(b, &alone, &o)
+    };
+    let layers: Vec<(Frame, Frame)> = (0..2).map(|i| (one(i, 0.0), one(i, 1.0))).collect();
+    let base = [0.25f32, 0.5, 0.75, 1.0];
+    for w in WboitWeight::ALL {
+        let o = oit::RenderOptions {
+            background: base,
+            ..opts(wboit(w, false), W, H)
+        };
+        let got = render_on(b, &s, &o);
+        let (zn, zf) = (cam.znear as f64, cam.zfar as f64);
+        let factor = |z: f64| {
+            let d = zf * (z - zn) / (z * (zf - zn));
+            let f = match w {
+                WboitWeight::Eq7 => 10.0 / (1e-5 + (z / 5.0).powi(2) + (z / 200.0).powi(6)),
+                WboitWeight::Eq8 => 10.0 / (1e-5 + (z / 10.0).powi(3) + (z / 200.0).powi(6)),
+                WboitWeight::Eq9 => 0.03 / (1e-5 + (z / 200.0).powi(4)),
+                WboitWeight::Eq10 => 3e3 * (1.0 - d).powi(3),
+                WboitWeight::Const => return 1.0,
+            };
+            f.clamp(1e-2, 3e3)
+        };
+        for px in 0..(W * H) as usize {
+            let mut sum_c = [0f64; 3];
+            let mut sum_a = [0f64; 3];
+            let mut reveal = [1f64; 3];
+            for (i, (black, white)) in layers.iter().enumerate() {
+                let c: [f64; 3] = std::array::from_fn(|k| black.pixels[px][k] as f64);
+                let a: [f64; 3] = std::array::from_fn(|k| {
+                    1.0 - (white.pixels[px][k] - black.pixels[px][k]) as f64
+                });
+                let weight = (a[0] + a[1] + a[2]) / 3.0 * factor([2.0, 6.0][i]);
+                for k in 0..3 {
+                    sum_c[k] += weight * c[k];
+                    sum_a[k] += weight * a[k];
+                    reveal[k] *= 1.0 - a[k];
+                }
+            }
+            for k in 0..3 {
+                let want = sum_c[k] / sum_a[k] * (1.0 - reveal[k]) + base[k] as f64 * reveal[k];
+                let g = got.pixels[px][k] as f64;
+                assert!(
+                    (g - want).abs() <= 2e-5,
+                    "{} {w:?} pixel {px} channel {k}: {g} against {want}",
+                    b.name()
+                );
+            }
+        }
+    }
+}
+
 mod scenes {
     use super::*;
     on_both_backends!(
@@ -360,6 +444,7 @@ mod scenes {
         fp16_underflow_is_reported,
         fp16_guard_is_counted,
         stats_are_the_tables,
+        two_layers_are_the_papers_formula,
     );
 }
 

@@ -41,6 +41,9 @@
 
 use super::operators::{finish, Accum};
 use crate::fragment::Fragment;
+#[cfg(target_arch = "x86_64")]
+use crate::shading::simd::{Avx2, Sse2};
+use crate::shading::simd::{Isa, Lanes, Scalar, Wide, F8};
 use crate::strategy::WboitWeight;
 use glam::Vec3;
 
@@ -125,7 +128,13 @@ pub fn view_distance(d: f32, znear: f32, zfar: f32) -> f32 {
 /// The scalar opacity α the weight uses: the mean of the three channels.
 #[inline]
 pub fn scalar_opacity(f: &Fragment) -> f32 {
-    (f.opacity[0] + f.opacity[1] + f.opacity[2]) / 3.0
+    scalar_opacity_of(f.opacity)
+}
+
+/// [`scalar_opacity`] of a fragment of per-channel opacity `a`.
+#[inline]
+pub fn scalar_opacity_of(a: [f32; 3]) -> f32 {
+    (a[0] + a[1] + a[2]) / 3.0
 }
 
 /// The depth factor `f` of the weight `w = α · f`, at view distance `z`
@@ -179,6 +188,105 @@ pub fn depth_factor(weight: WboitWeight, z: f32, d: f32) -> f32 {
 pub fn fragment_weight(weight: WboitWeight, f: &Fragment, znear: f32, zfar: f32) -> f32 {
     let z = view_distance(f.depth, znear, zfar);
     scalar_opacity(f) * depth_factor(weight, z, f.depth)
+}
+
+/// [`fragment_weight`] of eight fragments at once, in the registers of
+/// `isa` (the baseline where this CPU does not run it), from their window
+/// depths and their scalar opacities ([`scalar_opacity`]): lane `j` is
+/// `fragment_weight(weight, f, znear, zfar)` bit for bit for a fragment
+/// `f` of depth `depth[j]` and scalar opacity `alpha[j]` (the same IEEE
+/// operations in the same order, lane by lane; tested on every
+/// implementation). The CPU's accumulation (`cpu/wboit.rs`) weighs a
+/// batch at a time so that the weight's divisions run eight lanes to an
+/// instruction.
+pub fn fragment_weights(
+    isa: Isa,
+    weight: WboitWeight,
+    depth: &Lanes,
+    alpha: &Lanes,
+    znear: f32,
+    zfar: f32,
+) -> Lanes {
+    let lanes = WeightLanes {
+        weight,
+        depth,
+        alpha,
+        znear,
+        zfar,
+    };
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Avx2::new().is_some() => {
+            let w = Avx2::new().expect("checked");
+            // SAFETY: the token proves that the CPU runs AVX2, all that
+            // `weights_avx2`'s target feature requires; it touches no
+            // memory but through its safe arguments.
+            unsafe { weights_avx2(w, &lanes) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
+            weights_wide(Sse2::new().expect("checked"), &lanes)
+        }
+        _ => weights_wide(Scalar, &lanes),
+    }
+}
+
+/// The inputs of [`fragment_weights`].
+struct WeightLanes<'a> {
+    weight: WboitWeight,
+    depth: &'a Lanes,
+    alpha: &'a Lanes,
+    znear: f32,
+    zfar: f32,
+}
+
+/// [`weights_wide`] compiled for AVX2.
+///
+/// # Safety
+/// None beyond the token's: it exists only where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn weights_avx2(w: Avx2, lanes: &WeightLanes) -> Lanes {
+    weights_wide(w, lanes)
+}
+
+/// [`fragment_weight`] over `w`'s lanes: [`view_distance`] and
+/// [`depth_factor`] expanded operation for
+/// operation (the comments give the scalar expressions).
+#[inline(always)]
+fn weights_wide<W: Wide>(w: W, l: &WeightLanes) -> Lanes {
+    // No closures here: they would not be inlined into `weights_avx2`.
+    let d = F8::load(w, l.depth);
+    // view_distance: (znear * zfar) / (zfar - d * (zfar - znear)).
+    let z = F8::splat(w, l.znear * l.zfar)
+        / (F8::splat(w, l.zfar) - d * F8::splat(w, l.zfar - l.znear));
+    let factor = match l.weight {
+        WboitWeight::Eq7 => {
+            let a = z / F8::splat(w, 5.0);
+            let b = z / F8::splat(w, 200.0);
+            let b2 = b * b;
+            (F8::splat(w, 10.0) / (F8::splat(w, 1e-5) + a * a + b2 * b2 * b2))
+                .clamp(WEIGHT_MIN, WEIGHT_MAX)
+        }
+        WboitWeight::Eq8 => {
+            let a = z / F8::splat(w, 10.0);
+            let b = z / F8::splat(w, 200.0);
+            let b2 = b * b;
+            (F8::splat(w, 10.0) / (F8::splat(w, 1e-5) + a * a * a + b2 * b2 * b2))
+                .clamp(WEIGHT_MIN, WEIGHT_MAX)
+        }
+        WboitWeight::Eq9 => {
+            let b = z / F8::splat(w, 200.0);
+            let b2 = b * b;
+            (F8::splat(w, 0.03) / (F8::splat(w, 1e-5) + b2 * b2)).clamp(WEIGHT_MIN, WEIGHT_MAX)
+        }
+        WboitWeight::Eq10 => {
+            let e = F8::splat(w, 1.0) - d;
+            (F8::splat(w, 3e3) * (e * e * e)).clamp(WEIGHT_MIN, WEIGHT_MAX)
+        }
+        WboitWeight::Const => F8::splat(w, 1.0),
+    };
+    (F8::load(w, l.alpha) * factor).store()
 }
 
 /// A pixel's accumulators. 40 bytes: the CPU keeps one per pixel of a
@@ -278,6 +386,7 @@ pub struct Resolved {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::shading::simd::WIDTH;
 
     /// Each equation's depth factor against the paper's formula in f64, at
     /// distances where every term shows (the `1e-5` near z = 0.3, the
@@ -318,6 +427,80 @@ mod tests {
     fn scalar_opacity_is_the_channel_mean() {
         let f = frag([0.0; 3], [0.3, 0.6, 0.9], 0.5);
         assert!((scalar_opacity(&f) - 0.6).abs() < 1e-7);
+    }
+
+    /// The lane-wise weights are `fragment_weight`'s bit for bit on every
+    /// implementation, for every weight function: 4,000 depths spread over
+    /// [0, 1] (dense near 1, where the view distance grows fastest), the
+    /// edges (0, -0, 1, just below 1, past 1, NaN, infinity) and opacities
+    /// from 0 to 1, NaN and negative included, under two cameras. Compared
+    /// as bits, so a NaN must be the same NaN.
+    #[test]
+    fn lane_weights_are_fragment_weight_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut depths = vec![
+            0.0,
+            -0.0,
+            1.0,
+            0.999_999_94,
+            1.5,
+            -0.25,
+            f32::NAN,
+            f32::INFINITY,
+            1e-30,
+        ];
+        for _ in 0..2000 {
+            depths.push(next());
+            depths.push(1.0 - next() * next() * 1e-3);
+        }
+        let mut alphas = vec![0.0, 1.0, -0.5, f32::NAN, 1e-30];
+        while alphas.len() < depths.len() {
+            alphas.push(next());
+        }
+        let weights = [
+            WboitWeight::Eq7,
+            WboitWeight::Eq8,
+            WboitWeight::Eq9,
+            WboitWeight::Eq10,
+            WboitWeight::Const,
+        ];
+        let mut compared = 0;
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            for (znear, zfar) in [(0.1f32, 100.0f32), (0.01, 3000.0)] {
+                for weight in weights {
+                    for (d, a) in depths.chunks(WIDTH).zip(alphas.chunks(WIDTH)) {
+                        let (mut dl, mut al) = ([0.0; WIDTH], [0.0; WIDTH]);
+                        dl[..d.len()].copy_from_slice(d);
+                        al[..a.len()].copy_from_slice(a);
+                        let got = fragment_weights(isa, weight, &dl, &al, znear, zfar);
+                        for j in 0..d.len() {
+                            // A fragment whose scalar opacity is `al[j]`.
+                            let f = frag([0.0; 3], [al[j]; 3], dl[j]);
+                            let want = view_distance(f.depth, znear, zfar);
+                            let want = al[j] * depth_factor(weight, want, f.depth);
+                            assert_eq!(
+                                got[j].to_bits(),
+                                want.to_bits(),
+                                "{} {weight:?} depth {} alpha {} ({znear}, {zfar}): {} against {}",
+                                isa.name(),
+                                dl[j],
+                                al[j],
+                                got[j],
+                                want
+                            );
+                            compared += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared >= 2 * 5 * 4000, "compared {compared}");
     }
 
     fn frag(color: [f32; 3], opacity: [f32; 3], depth: f32) -> Fragment {

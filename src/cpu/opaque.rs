@@ -4,11 +4,128 @@
 //! it; its colours are the base the translucent result is composited over.
 
 use super::setup::{Prepared, SubTri};
-use super::shade::{alpha_at, depth_at, shade, shade_lanes, ConstantColours, ShadeParams};
+use super::shade::{
+    alpha_at, depth_at, shade, shade_lanes, Constant, ConstantColours, ShadeParams,
+};
 use super::tiles::Tile;
 use crate::fragment::{sort_key, Fragment};
 use crate::shading::alpha_test;
 use crate::shading::lanes::LANES;
+
+/// Up to [`LANES`] fragments of one screen triangle in front of the
+/// opaque surface, in raster order
+/// ([`OpaqueTile::for_each_batch_shaded_in_front`]).
+pub struct Batch<'a> {
+    /// Each fragment's pixel (its index in the tile) and sort key.
+    pub held: &'a [(usize, u64)],
+    /// Each fragment's depth.
+    pub depths: &'a [f32],
+    /// Their colours and opacities.
+    pub shaded: Shaded<'a>,
+}
+
+/// The colours and opacities of a [`Batch`].
+pub enum Shaded<'a> {
+    /// One for every fragment of the triangle (`shade::constant_colour`).
+    Constant {
+        /// Premultiplied colour.
+        color: [f32; 3],
+        /// Per-channel opacity.
+        opacity: [f32; 3],
+        /// The triangle's primitive id.
+        prim: u32,
+    },
+    /// Shaded fragment by fragment (`shade::shade_lanes`).
+    Each(&'a [Fragment]),
+}
+
+impl Batch<'_> {
+    /// Fragment `j`: `shade`'s bit for bit.
+    #[inline(always)]
+    pub fn fragment(&self, j: usize) -> Fragment {
+        match self.shaded {
+            Shaded::Constant {
+                color,
+                opacity,
+                prim,
+            } => Fragment {
+                color,
+                opacity,
+                depth: self.depths[j],
+                prim,
+            },
+            Shaded::Each(f) => f[j],
+        }
+    }
+}
+
+/// Where [`OpaqueTile::shaded_in_front`] hands its fragments.
+trait Sink {
+    /// Whether fragments of constant colour are handed on one at a time,
+    /// each as a batch of one, as soon as they are found (else they are
+    /// batched too).
+    const EACH: bool;
+    /// A batch.
+    fn batch(&mut self, b: &Batch);
+}
+
+/// Fragments one at a time: `f(i, key, fragment)`.
+struct Each<F>(F);
+
+impl<F: FnMut(usize, u64, &Fragment)> Sink for Each<F> {
+    const EACH: bool = true;
+    #[inline(always)]
+    fn batch(&mut self, b: &Batch) {
+        for (j, &(i, k)) in b.held.iter().enumerate() {
+            (self.0)(i, k, &b.fragment(j));
+        }
+    }
+}
+
+/// Fragments a batch at a time: `f(batch)`.
+struct Batches<F>(F);
+
+impl<F: FnMut(&Batch)> Sink for Batches<F> {
+    const EACH: bool = false;
+    #[inline(always)]
+    fn batch(&mut self, b: &Batch) {
+        (self.0)(b)
+    }
+}
+
+/// The batch of the fragments of `sub` at pixels `at`: shaded into `out`
+/// unless of constant colour. Always inlined: a call per batch cost the
+/// painters 10% more instructions.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn batch<'a>(
+    prep: &Prepared,
+    sub: &SubTri,
+    params: ShadeParams,
+    constant: Constant,
+    at: &[(u32, u32)],
+    held: &'a [(usize, u64)],
+    depths: &'a [f32],
+    out: &'a mut [Fragment; LANES],
+) -> Batch<'a> {
+    let shaded = match constant {
+        Some((color, opacity)) => Shaded::Constant {
+            color,
+            opacity,
+            prim: sub.prim,
+        },
+        None => {
+            let n = at.len();
+            shade_lanes(prep, sub, at, params, &mut out[..n]);
+            Shaded::Each(&out[..n])
+        }
+    };
+    Batch {
+        held,
+        depths,
+        shaded,
+    }
+}
 
 /// The opaque pass of one tile.
 pub struct OpaqueTile {
@@ -49,10 +166,43 @@ impl OpaqueTile {
         tile: &Tile,
         list: &[u32],
         params: ShadeParams,
-        mut f: impl FnMut(usize, u64, &Fragment),
+        f: impl FnMut(usize, u64, &Fragment),
+    ) {
+        self.shaded_in_front(prep, tile, list, params, Each(f));
+    }
+
+    /// [`for_each_shaded_in_front`](Self::for_each_shaded_in_front) a
+    /// batch at a time: `f(batch)` with up to [`LANES`] fragments of one
+    /// screen triangle (so at distinct pixels), the batches in the order
+    /// of their fragments. For the strategies whose per-fragment work runs
+    /// over lanes too (`cpu/wboit.rs`).
+    pub fn for_each_batch_shaded_in_front(
+        &self,
+        prep: &Prepared,
+        tile: &Tile,
+        list: &[u32],
+        params: ShadeParams,
+        f: impl FnMut(&Batch),
+    ) {
+        self.shaded_in_front(prep, tile, list, params, Batches(f));
+    }
+
+    /// The loop of both: fragments of constant colour handed on one at a
+    /// time where the sink takes them so ([`Sink::EACH`]: batching them
+    /// cost the painters 9% more instructions on `spheres64.gltf`), the
+    /// others shaded a batch at a time.
+    #[inline(always)]
+    fn shaded_in_front<S: Sink>(
+        &self,
+        prep: &Prepared,
+        tile: &Tile,
+        list: &[u32],
+        params: ShadeParams,
+        mut sink: S,
     ) {
         let mut at = [(0u32, 0u32); LANES];
         let mut held = [(0usize, 0u64); LANES];
+        let mut depths = [0f32; LANES];
         let mut out = [Fragment::default(); LANES];
         let mut colours = ConstantColours::default();
         for &s in list {
@@ -67,32 +217,40 @@ impl OpaqueTile {
                     if k >= self.keys[i] {
                         return;
                     }
-                    if let Some((color, opacity)) = constant {
-                        let frag = Fragment {
-                            color,
-                            opacity,
-                            depth,
-                            prim: sub.prim,
-                        };
-                        f(i, k, &frag);
+                    if let (true, Some((color, opacity))) = (S::EACH, constant) {
+                        sink.batch(&Batch {
+                            held: &[(i, k)],
+                            depths: &[depth],
+                            shaded: Shaded::Constant {
+                                color,
+                                opacity,
+                                prim: sub.prim,
+                            },
+                        });
                         return;
                     }
-                    at[n] = (x, y);
                     held[n] = (i, k);
+                    depths[n] = depth;
+                    at[n] = (x, y);
                     n += 1;
                     if n == LANES {
-                        shade_lanes(prep, sub, &at, params, &mut out);
-                        for (&(i, k), frag) in held.iter().zip(&out) {
-                            f(i, k, frag);
-                        }
+                        sink.batch(&batch(
+                            prep, sub, params, constant, &at, &held, &depths, &mut out,
+                        ));
                         n = 0;
                     }
                 });
             if n > 0 {
-                shade_lanes(prep, sub, &at[..n], params, &mut out[..n]);
-                for (&(i, k), frag) in held[..n].iter().zip(&out[..n]) {
-                    f(i, k, frag);
-                }
+                sink.batch(&batch(
+                    prep,
+                    sub,
+                    params,
+                    constant,
+                    &at[..n],
+                    &held[..n],
+                    &depths[..n],
+                    &mut out,
+                ));
             }
         }
     }

@@ -8,15 +8,27 @@
 //! rounds them; then each pixel is resolved over its base. No sort, no
 //! per-fragment storage.
 //!
+//! The fragments come a batch of up to eight at a time, from one screen
+//! triangle (`OpaqueTile::for_each_batch_shaded_in_front`), and their
+//! weights are computed over SIMD lanes (`composite::wboit::
+//! fragment_weights`, the scalar `fragment_weight` bit for bit: its
+//! divisions were most of the per-fragment cost). The accumulation stays
+//! in fragment order, so the result is the one-fragment-at-a-time loop's
+//! bit for bit.
+//!
 //! Storage: one `WboitAccum` (40 bytes) per pixel, for both precisions
 //! (half-precision values are kept widened to f32).
 
-use super::opaque::OpaqueTile;
+use super::opaque::{Batch, OpaqueTile, Shaded};
 use super::setup::Prepared;
 use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
-use crate::composite::wboit::{fragment_weight, Precision, WboitAccum};
+use crate::composite::wboit::{
+    fragment_weights, scalar_opacity, scalar_opacity_of, Precision, WboitAccum,
+};
+use crate::shading::lanes::LANES;
+use crate::shading::simd::{Isa, Lanes};
 use crate::strategy::{Demand, Strategy, WboitWeight};
 
 /// Accumulates and resolves one tile.
@@ -32,12 +44,37 @@ pub fn wboit_tile(
     let n = tile.len();
     let precision = Precision::of(fp16);
     let cam = prep.scene.camera_or_framing();
+    let isa = Isa::detected();
     let mut acc = vec![WboitAccum::CLEAR; n];
     let mut fragments = 0u64;
-    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
-        let w = fragment_weight(weight, f, cam.znear, cam.zfar);
-        acc[i].add(f, w, precision);
-        fragments += 1;
+    // A copy of the loop per precision, so that each rounds without a
+    // branch per value.
+    #[inline(always)]
+    fn add_all(acc: &mut [WboitAccum], b: &Batch, w: &Lanes, p: Precision) {
+        for (j, (&(i, _), &w)) in b.held.iter().zip(w).enumerate() {
+            acc[i].add(&b.fragment(j), w, p);
+        }
+    }
+    let mut alpha = [0f32; LANES];
+    let mut depths = [0f32; LANES];
+    opaque.for_each_batch_shaded_in_front(prep, tile, list, params, |b| {
+        match b.shaded {
+            Shaded::Constant { opacity, .. } => {
+                alpha = [scalar_opacity_of(opacity); LANES];
+            }
+            Shaded::Each(frags) => {
+                for (a, f) in alpha.iter_mut().zip(frags) {
+                    *a = scalar_opacity(f);
+                }
+            }
+        }
+        depths[..b.depths.len()].copy_from_slice(b.depths);
+        let w = fragment_weights(isa, weight, &depths, &alpha, cam.znear, cam.zfar);
+        match precision {
+            Precision::F32 => add_all(&mut acc, b, &w, Precision::F32),
+            Precision::F16 => add_all(&mut acc, b, &w, Precision::F16),
+        }
+        fragments += b.held.len() as u64;
     });
     let mut out = TileOut {
         pixels: Vec::with_capacity(n),
