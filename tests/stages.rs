@@ -127,6 +127,58 @@ fn throughput_prints_the_breakdown() {
     assert!(json["ns_per_fragment"].as_f64().unwrap() > 0.0);
 }
 
+/// `OIT_SIMD` caps the lane-wise instruction set a process uses, and
+/// `oit throughput` reports the one in use: `scalar` and `sse2` as asked
+/// (every x86-64 CPU runs SSE2), `avx2` or a name it does not know give
+/// the widest this CPU runs (std's detection, which this test repeats).
+#[cfg(feature = "cli")]
+#[test]
+fn oit_simd_caps_the_instruction_set() {
+    let widest = if cfg!(target_arch = "x86_64") {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            "avx2"
+        } else {
+            "sse2"
+        }
+    } else {
+        "scalar"
+    };
+    let sse2 = if cfg!(target_arch = "x86_64") {
+        "sse2"
+    } else {
+        "scalar"
+    };
+    for (cap, want) in [
+        ("scalar", "scalar"),
+        ("sse2", sse2),
+        ("avx2", widest),
+        ("avx512", widest),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_oit"))
+            .env("OIT_SIMD", cap)
+            .args([
+                "throughput",
+                "--scene",
+                "spheres:count=1,segments=6",
+                "--size",
+                "16x16",
+                "--repeat",
+                "1",
+            ])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{text}");
+        let json: serde_json::Value =
+            serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
+        assert_eq!(json["simd"].as_str(), Some(want), "OIT_SIMD={cap}");
+        assert!(
+            text.contains(&format!("lane-wise shading on {want},")),
+            "OIT_SIMD={cap}: {text}"
+        );
+    }
+}
+
 #[cfg(feature = "gpu")]
 #[test]
 fn gpu_frames_have_no_cpu_stages() {
