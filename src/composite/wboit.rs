@@ -77,8 +77,46 @@ pub enum Precision {
 /// toward zero give, where rounding to nearest gives 0.82763671875 (the
 /// exact value is 0.82872). The CPU emulates the device it is checked
 /// against; on a device that rounds to nearest, fp16 errors are smaller.
+///
+/// Computed on the `f32` bits, without a conversion: in half's normal
+/// range (`2^-14 <= |x| < 2^16`) toward zero is clearing the 13 low
+/// significand bits; below it, truncating to a multiple of half's
+/// subnormal step `2^-24` (exact in `f32`: `|x| 2^24 < 2^10`); above, the
+/// largest finite half; NaN goes through the `half` crate. (The two
+/// thresholds are not the only ones that work: below `2^-13` half's step
+/// is `2^-24` on both sides of `2^-14`, and from 65504 to 65536 clearing
+/// the bits gives 65504 too.) A test holds
+/// it to [`round_half_toward_zero_by_conversion`] bit for bit (it was 3x
+/// slower, most of `wboit:fp16`'s time).
 #[inline]
 pub fn round_half_toward_zero(x: f32) -> f32 {
+    /// Half's smallest normal, `2^-14`.
+    const MIN_NORMAL: f32 = 1.0 / 16_384.0;
+    /// Half's subnormal step, `2^-24`, and its inverse.
+    const STEP: f32 = 1.0 / 16_777_216.0;
+    const PER_STEP: f32 = 16_777_216.0;
+    let a = x.abs();
+    let r = if a < MIN_NORMAL {
+        // A whole number below 2^10: the cast truncates it exactly.
+        ((a * PER_STEP) as u32) as f32 * STEP
+    } else if a < 65536.0 {
+        f32::from_bits(a.to_bits() & !0x1fff)
+    } else if a.is_finite() {
+        HALF_MAX
+    } else if a.is_nan() {
+        return round_half_toward_zero_by_conversion(x);
+    } else {
+        a
+    };
+    r.copysign(x)
+}
+
+/// [`round_half_toward_zero`] through the `half` crate's conversions:
+/// round to nearest, then one step toward zero where that grew the
+/// magnitude. The definition the fast form is tested against, and its
+/// path for NaN.
+#[inline]
+pub fn round_half_toward_zero_by_conversion(x: f32) -> f32 {
     let h = half::f16::from_f32(x);
     let back = h.to_f32();
     if back.abs() > x.abs() {
@@ -630,6 +668,53 @@ mod tests {
             b.add(&f, 2700.0, Precision::F32);
         }
         assert!(!b.resolve(base, Precision::F32).saturated);
+    }
+
+    /// The bit form is the conversion form bit for bit: every 4,099th
+    /// `f32` bit pattern (a million, both signs, NaN payloads included),
+    /// and 64 patterns either side of every half (its `f32` image: where
+    /// rounding changes) and of the limits 2^-24, 2^-14, 65504, 65520,
+    /// 65536 and infinity.
+    #[test]
+    fn half_rounding_on_the_bits_is_the_conversion() {
+        let check = |bits: u32| {
+            let x = f32::from_bits(bits);
+            let (got, want) = (
+                round_half_toward_zero(x),
+                round_half_toward_zero_by_conversion(x),
+            );
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "{x:e} ({bits:#010x}): {got:e} against {want:e}"
+            );
+        };
+        let mut n = 0u64;
+        for bits in (0..=u32::MAX).step_by(4099) {
+            check(bits);
+            n += 1;
+        }
+        let mut centres: Vec<u32> = (0..=u16::MAX)
+            .map(|h| half::f16::from_bits(h).to_f32().to_bits())
+            .collect();
+        for x in [
+            2f32.powi(-24),
+            2f32.powi(-14),
+            65504.0,
+            65520.0,
+            65536.0,
+            f32::INFINITY,
+        ] {
+            centres.push(x.to_bits());
+            centres.push((-x).to_bits());
+        }
+        for c in centres {
+            for d in 0..=128u32 {
+                check(c.wrapping_add(d).wrapping_sub(64));
+                n += 1;
+            }
+        }
+        assert!(n > 9_000_000, "{n}");
     }
 
     #[test]
