@@ -94,8 +94,7 @@ impl<F: FnMut(&Batch)> Sink for Batches<F> {
 }
 
 /// The batch of the fragments of `sub` at pixels `at`: shaded into `out`
-/// unless of constant colour. Always inlined: a call per batch cost the
-/// painters 10% more instructions.
+/// unless of constant colour.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn batch<'a>(
