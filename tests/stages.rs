@@ -88,23 +88,37 @@ fn cpu_frames_say_where_their_time_went() {
     assert!(ws.abuffer.is_none() && ws.translucent_ms > 0.0, "{ws:?}");
 }
 
+/// `oit throughput --repeat 1` on `scene` at `size` (with `OIT_SIMD` set
+/// to `simd` where given): its printed text, which must report success,
+/// and the JSON object that ends it.
 #[cfg(feature = "cli")]
-#[test]
-fn throughput_prints_the_breakdown() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_oit"))
+fn throughput(scene: &str, size: &str, simd: Option<&str>) -> (String, serde_json::Value) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_oit"));
+    if let Some(cap) = simd {
+        cmd.env("OIT_SIMD", cap);
+    }
+    let out = cmd
         .args([
             "throughput",
             "--scene",
-            "spheres:count=8,segments=10",
+            scene,
             "--size",
-            "64x64",
+            size,
             "--repeat",
             "1",
         ])
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}");
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{simd:?}: {text}");
+    let json = serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
+    (text, json)
+}
+
+#[cfg(feature = "cli")]
+#[test]
+fn throughput_prints_the_breakdown() {
+    let (text, json) = throughput("spheres:count=8,segments=10", "64x64", None);
     for stage in [
         "vertex stage",
         "binning",
@@ -119,8 +133,6 @@ fn throughput_prints_the_breakdown() {
     ] {
         assert!(text.contains(stage), "no '{stage}' in {text}");
     }
-    let json: serde_json::Value =
-        serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
     assert!(json["stages"]["abuffer"]["shade_ms"].as_f64().unwrap() > 0.0);
     assert!(json["stages"]["abuffer"]["composite_ms"].as_f64().unwrap() > 0.0);
     assert!(["scalar", "sse2", "avx2"].contains(&json["simd"].as_str().unwrap()));
@@ -154,23 +166,7 @@ fn oit_simd_caps_the_instruction_set() {
         ("avx2", widest),
         ("avx512", widest),
     ] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_oit"))
-            .env("OIT_SIMD", cap)
-            .args([
-                "throughput",
-                "--scene",
-                "spheres:count=1,segments=6",
-                "--size",
-                "16x16",
-                "--repeat",
-                "1",
-            ])
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{text}");
-        let json: serde_json::Value =
-            serde_json::from_str(&text[..text.rfind('}').unwrap() + 1]).unwrap();
+        let (text, json) = throughput("spheres:count=1,segments=6", "16x16", Some(cap));
         assert_eq!(json["simd"].as_str(), Some(want), "OIT_SIMD={cap}");
         assert!(
             text.contains(&format!("lane-wise shading on {want},")),
