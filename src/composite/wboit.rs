@@ -501,17 +501,10 @@ mod tests {
         while alphas.len() < depths.len() {
             alphas.push(next());
         }
-        let weights = [
-            WboitWeight::Eq7,
-            WboitWeight::Eq8,
-            WboitWeight::Eq9,
-            WboitWeight::Eq10,
-            WboitWeight::Const,
-        ];
         let mut compared = 0;
         for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
             for (znear, zfar) in [(0.1f32, 100.0f32), (0.01, 3000.0)] {
-                for weight in weights {
+                for weight in WboitWeight::ALL {
                     for (d, a) in depths.chunks(WIDTH).zip(alphas.chunks(WIDTH)) {
                         let (mut dl, mut al) = ([0.0; WIDTH], [0.0; WIDTH]);
                         dl[..d.len()].copy_from_slice(d);
