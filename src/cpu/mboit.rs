@@ -4,13 +4,24 @@
 //! opaque surface: the first adds each fragment's absorbance and moments
 //! per pixel, the second reconstructs each fragment's transmittance from
 //! them and adds `T * C` and `T * a`; the resolve normalises those to the
-//! coverage `1 - exp(-b0)`. Both passes shade the fragment: the opacity
-//! (pass 1 needs only it) depends on the material, its texture, the opacity
-//! model and the grazing path factor, i.e. on most of the fragment stage,
-//! so the CPU shades twice rather than keep a second copy of it.
+//! coverage `1 - exp(-b0)`.
+//!
+//! The CPU rasterizes and shades once: the first pass keeps each shaded
+//! fragment (its pixel, depth, colour and opacity, 32 bytes) in the
+//! worker's scratch, in raster order, and the second pass reads them back
+//! in that order, so each pixel adds the same terms in the same order as a
+//! second raster pass would (the values are the same bit for bit; a unit
+//! test holds the two to each other). A GPU has no such list and runs the
+//! raster and the fragment stage twice; the opacity that pass 1 needs
+//! depends on the material, its texture, the opacity model and the grazing
+//! path factor, i.e. on most of the fragment stage. A tile with more than
+//! [`KEEP_MAX`] fragments (a scene of thousands of layers) is rasterized
+//! and shaded twice instead, so the scratch stays bounded.
 //!
 //! Storage per pixel: `b0` (3 f32) and the set's 2k moments, then the
-//! weighted sums (7 f32): `composite::mboit::cpu_bytes_per_pixel`.
+//! weighted sums (7 f32): `composite::mboit::cpu_bytes_per_pixel`; the
+//! scratch adds 32 bytes per fragment of the tile in hand, per worker, up
+//! to [`KEEP_MAX`] fragments (8 MiB), reused from tile to tile.
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
@@ -21,10 +32,60 @@ use crate::composite::mboit::{
     add_moments, add_weighted, floats, moment_terms, resolve, transmittance, weighted_terms,
     DepthWarp, Moments, Weighted,
 };
+use crate::fragment::Fragment;
 use crate::strategy::{Demand, MomentSet, Strategy};
+use std::cell::RefCell;
+
+/// Fragments of one tile kept between the passes, at most: beyond, the
+/// tile is rasterized and shaded again in pass 2 (the same values).
+pub const KEEP_MAX: usize = 1 << 18;
+
+/// A fragment of pass 1 as pass 2 needs it: its tile-local pixel, warped
+/// depth, colour and opacity.
+#[derive(Clone, Copy)]
+struct Kept {
+    pixel: u32,
+    z: f32,
+    color: [f32; 3],
+    opacity: [f32; 3],
+}
+
+thread_local! {
+    /// The worker's kept fragments, reused from tile to tile.
+    static KEPT: RefCell<Vec<Kept>> = const { RefCell::new(Vec::new()) };
+}
 
 /// Composites one tile with the moment set `set`.
 pub fn mboit_tile(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+    set: MomentSet,
+    warp: DepthWarp,
+) -> TileOut {
+    KEPT.with(|kept| {
+        mboit_tile_keeping(
+            &mut kept.borrow_mut(),
+            KEEP_MAX,
+            prep,
+            tile,
+            list,
+            opaque,
+            params,
+            set,
+            warp,
+        )
+    })
+}
+
+/// [`mboit_tile`], keeping up to `keep_max` fragments in `kept` between
+/// the passes.
+#[allow(clippy::too_many_arguments)]
+fn mboit_tile_keeping(
+    kept: &mut Vec<Kept>,
+    keep_max: usize,
     prep: &Prepared,
     tile: &Tile,
     list: &[u32],
@@ -38,23 +99,42 @@ pub fn mboit_tile(
     let used = floats(set);
     let stride = 3 + used;
     let mut moments = vec![0.0f32; n * stride];
+    kept.clear();
+    let mut overflow = false;
     opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
-        let t = moment_terms(set, warp.warp(f.depth), f.opacity);
+        let z = warp.warp(f.depth);
+        let t = moment_terms(set, z, f.opacity);
         let mut m = load(&moments[i * stride..(i + 1) * stride], used);
         add_moments(&mut m, &t);
         store(&mut moments[i * stride..(i + 1) * stride], &m, used);
+        if kept.len() < keep_max {
+            kept.push(Kept {
+                pixel: i as u32,
+                z,
+                color: f.color,
+                opacity: f.opacity,
+            });
+        } else {
+            overflow = true;
+        }
     });
     let mut sums = vec![Weighted::default(); n];
     let mut fragments = 0u64;
-    opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
+    let mut weigh = |i: usize, z: f32, color: [f32; 3], opacity: [f32; 3]| {
         fragments += 1;
         let m = load(&moments[i * stride..(i + 1) * stride], used);
-        let (t, guarded) = transmittance(set, &m, warp.warp(f.depth));
-        add_weighted(
-            &mut sums[i],
-            &weighted_terms(t, f.color, f.opacity, guarded),
-        );
-    });
+        let (t, guarded) = transmittance(set, &m, z);
+        add_weighted(&mut sums[i], &weighted_terms(t, color, opacity, guarded));
+    };
+    if overflow {
+        opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f: &Fragment| {
+            weigh(i, warp.warp(f.depth), f.color, f.opacity)
+        });
+    } else {
+        for k in kept.iter() {
+            weigh(k.pixel as usize, k.z, k.color, k.opacity);
+        }
+    }
     let (mut guarded, mut underflow) = (0u64, 0u64);
     let pixels = (0..n)
         .map(|i| {
@@ -94,4 +174,57 @@ fn load(px: &[f32], used: usize) -> Moments {
 fn store(px: &mut [f32], m: &Moments, used: usize) {
     px[..3].copy_from_slice(&m.b0);
     px[3..3 + used].copy_from_slice(&m.m[..used]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::peel::tests::each_tile;
+
+    /// Pass 2 over the kept fragments is a second raster pass bit for bit:
+    /// every tile of four presets (lit spheres, 40 full-screen layers, the
+    /// shading models, textured smoke) and every moment set, against the
+    /// fallback that
+    /// rasterizes and shades again (a cap of 0 keeps nothing; a cap of 5
+    /// overflows mid-tile, so the fallback must not reuse what was kept).
+    #[test]
+    fn kept_fragments_are_a_second_raster_pass_bit_for_bit() {
+        let (mut tiles, mut fragments) = (0, 0);
+        for preset in [
+            "spheres:count=8",
+            "deep:layers=40",
+            "shading",
+            "smoke:particles=100",
+        ] {
+            each_tile(preset, 96, 64, |prep, tile, list, opaque, params| {
+                if list.is_empty() {
+                    return;
+                }
+                tiles += 1;
+                let warp = DepthWarp::new(0.1, 100.0);
+                for set in MomentSet::ALL {
+                    let mut kept = Vec::new();
+                    let mut run = |cap: usize| {
+                        let out = mboit_tile_keeping(
+                            &mut kept, cap, prep, tile, list, opaque, params, set, warp,
+                        );
+                        assert!(kept.len() <= cap, "the scratch past its bound");
+                        let bits: Vec<[u32; 4]> =
+                            out.pixels.iter().map(|p| p.map(f32::to_bits)).collect();
+                        (
+                            bits,
+                            out.fragments,
+                            out.guarded_pixels,
+                            out.underflow_pixels,
+                        )
+                    };
+                    let want = run(0);
+                    fragments += want.1;
+                    assert_eq!(run(KEEP_MAX), want, "{preset} {set:?}");
+                    assert_eq!(run(5), want, "{preset} {set:?}, capped");
+                }
+            });
+        }
+        assert!(tiles >= 6 && fragments > 10_000, "{tiles} {fragments}");
+    }
 }
