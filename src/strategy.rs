@@ -422,9 +422,9 @@ pub static TABLE: [Entry; 12] = [
         scale: &[Strategy::Peel { max_layers: None }],
         stability: &[Strategy::Peel { max_layers: None }],
         storage: Storage {
-            // Per pixel: the previous layer's key (8 bytes) and the nearest
-            // candidate's (8) (`cpu/peel.rs`).
-            cpu: |_, d| per_pixel(16)(d),
+            // Per pixel: the previous layer's key, the pass's nearest
+            // candidates and the last of them in use (`cpu/peel.rs`).
+            cpu: |_, d| per_pixel(crate::cpu::peel::CPU_BYTES_PER_PIXEL)(d),
             // Bound and nearest keys (16) and the f32 accumulator with its
             // transmittance (32) (`gpu/peel.rs`).
             gpu: |_, d| per_pixel(48)(d),
@@ -494,10 +494,10 @@ pub static TABLE: [Entry; 12] = [
         scale: &[],
         stability: &[Strategy::Hybrid { k: 4 }],
         storage: Storage {
-            // Peeling's 16 bytes per pixel, and the tail's sums of colour and
+            // Peeling's bytes per pixel, and the tail's sums of colour and
             // opacity (24) and its count (4), which is the overflow map
             // (`cpu/hybrid.rs`).
-            cpu: |_, d| per_pixel(16 + 24 + 4)(d),
+            cpu: |_, d| per_pixel(crate::cpu::peel::CPU_BYTES_PER_PIXEL + 24 + 4)(d),
             // Peeling's 48, two RGBA32F tail targets (colour sum and count,
             // opacity sum: 32) and the u32 overflow map (4) (`gpu/hybrid.rs`).
             gpu: |_, d| per_pixel(48 + 32 + 4)(d),

@@ -6,8 +6,16 @@
 //! pass peels nothing, or after `max_layers` passes; what is left then is
 //! counted in `left_out`.
 //!
-//! Storage: two key targets per pixel (the bound and the pass's nearest),
-//! 16 bytes per pixel.
+//! A rasterization takes up to [`LAYERS_PER_PASS`] layers at once: each
+//! pixel keeps its nearest candidates above the bound in ascending order,
+//! and they are composited one layer after the other, as the one-layer
+//! passes of the algorithm would peel them. The result is that algorithm's
+//! bit for bit, and so are the counts (`passes` are its passes, one layer
+//! each): a unit test holds the two to each other on every tile of six
+//! crowded scenes, with and without a layer limit.
+//!
+//! Storage per pixel ([`CPU_BYTES_PER_PIXEL`]): the bound, the pass's
+//! nearest keys and the last of them in use (8 bytes each).
 
 use super::opaque::OpaqueTile;
 use super::setup::{Prepared, SubTri};
@@ -19,6 +27,19 @@ use crate::composite::peel::{is_candidate, next_bound, FIRST_BOUND};
 use crate::composite::{finish, under, Accum};
 use crate::fragment::sort_key;
 use crate::strategy::{Demand, Strategy};
+
+/// Layers one rasterization of a tile takes. A GPU peels one per pass
+/// (its fragment stage has one nearest key per pixel); the CPU keeps this
+/// many per pixel and rasterizes the tile's live triangles an eighth as
+/// often (`spheres64.gltf`, depth complexity 18: 3 rasterizations for 18
+/// passes). Against 4, 8 measured 1.01x to 1.19x faster on
+/// `spheres64.gltf` and lit `spheres`, 1.1x on `stack` (6 layers, one
+/// rasterization instead of two).
+pub const LAYERS_PER_PASS: usize = 8;
+
+/// [`peel_tile`]'s storage per pixel, bytes: the bound, the pass's
+/// [`LAYERS_PER_PASS`] nearest keys and the last of them in use.
+pub const CPU_BYTES_PER_PIXEL: u64 = 8 * (LAYERS_PER_PASS as u64 + 2);
 
 /// Peels one tile.
 pub fn peel_tile(
@@ -57,7 +78,9 @@ pub struct Peeled {
     pub layers: u32,
     /// Candidates left after the last pass.
     pub left_out: u64,
-    /// Rasterization passes run (a last pass that peels nothing included).
+    /// Passes of one-layer peeling, as a GPU runs them (a last pass that
+    /// peels nothing included): the CPU rasterizes `LAYERS_PER_PASS`
+    /// layers at a time, fewer times.
     pub passes: u32,
     /// The triangles of the tile's list that can still give a pixel a
     /// candidate, in list order (the rest culled by `Blocks`).
@@ -84,12 +107,14 @@ pub fn peel_layers(
     peel_passes(prep, tile, list, opaque, params, max_layers, Cull::Proven)
 }
 
-/// Whether peeling passes skip what they prove irrelevant, or rasterize
-/// the whole list every pass (the plain algorithm: what the tests hold the
-/// culls to, bit for bit).
+/// Whether peeling passes skip what they prove irrelevant and take
+/// [`LAYERS_PER_PASS`] layers per rasterization, or rasterize the whole
+/// list for every layer (the plain algorithm: what the tests hold the
+/// culls and the layers at once to, bit for bit).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub(crate) enum Cull {
-    /// Every cull of `peel_layers` and `dualpeel_tile`.
+    /// Every cull of `peel_layers` and `dualpeel_tile` (and, for
+    /// peeling, `LAYERS_PER_PASS` layers per rasterization).
     Proven,
     /// None.
     #[cfg_attr(not(test), allow(dead_code))]
@@ -107,13 +132,21 @@ pub(crate) fn peel_passes(
     cull: Cull,
 ) -> Peeled {
     let culls = cull == Cull::Proven;
+    // Layers taken per rasterization: the plain algorithm's one, or
+    // `LAYERS_PER_PASS` (see there).
+    let per = if culls { LAYERS_PER_PASS } else { 1 };
     let n = tile.len();
     let mut passes = 0u32;
     let mut bound = vec![FIRST_BOUND; n];
-    let mut nearest = vec![u64::MAX; n];
+    // Per pixel, `per` slots: the pass's nearest candidates so far in
+    // ascending order, `u64::MAX` where there are fewer.
+    let mut nearest = vec![u64::MAX; n * per];
+    // Per pixel, its last slot in use this pass (for `Blocks::maxima`).
+    let mut last = vec![u64::MAX; n];
     let mut acc = vec![Accum::CLEAR; n];
-    // A pixel is done once a pass finds no candidate there: its bound no
-    // longer moves, so no later pass can find one either.
+    // A pixel is done once a pass finds fewer candidates there than it
+    // could take: its bound then passes its last candidate, so no later
+    // pass can find one.
     let mut done = vec![false; n];
     let mut blocks = Blocks::new(tile);
     let mut near_max = blocks.empty_keys();
@@ -139,15 +172,29 @@ pub(crate) fn peel_passes(
             blocks.refresh(tile, |i| (!done[i]).then(|| (bound[i], opaque.keys[i])));
             live.retain(|&p| !blocks.culls(tile, &prep.subs[list[p as usize] as usize]));
         }
-        if max_layers.is_some_and(|k| layers >= k) {
-            break;
-        }
+        // The layers this pass may take: at most what `max_layers` leaves.
+        let take = match max_layers {
+            Some(k) if layers >= k => break,
+            Some(k) => per.min((k - layers) as usize),
+            None => per,
+        };
         nearest.fill(u64::MAX);
         near_max.fill(u64::MAX);
         passes += 1;
         let first = passes == 1;
         let mut candidates = 0u64;
         let mut visited = 0u32;
+        // Inserts candidate `k` into pixel `i`'s ascending slots, the last
+        // falling out: a chain of min and max, without a branch (with `per`
+        // = 1, the minimum).
+        let insert = |slots: &mut [u64], k: u64| {
+            let mut v = k;
+            for s in slots.iter_mut() {
+                let lo = (*s).min(v);
+                v = (*s).max(v);
+                *s = lo;
+            }
+        };
         // A triangle without a candidate in this pass has none in a later
         // one either (a key below a pixel's bound stays below it, one at or
         // behind the opaque key stays there): it leaves the list too.
@@ -156,11 +203,15 @@ pub(crate) fn peel_passes(
             let sub = &prep.subs[s as usize];
             if culls && !first {
                 // `near_max` is refreshed now and then: between refreshes
-                // it is stale, an upper bound of the nearest keys (they only
-                // fall), which keeps the test sound.
+                // it is stale, an upper bound of the last slots in use (they
+                // only fall), which keeps the test sound: a triangle behind
+                // it can displace no slot.
                 visited += 1;
                 if visited % NEAR_REFRESH == 0 {
-                    blocks.maxima(tile, &nearest, &mut near_max);
+                    for (l, slots) in last.iter_mut().zip(nearest.chunks_exact(per)) {
+                        *l = slots[take - 1];
+                    }
+                    blocks.maxima(tile, &last, &mut near_max);
                 }
                 if blocks.behind(tile, sub, &near_max) {
                     return true;
@@ -174,7 +225,7 @@ pub(crate) fn peel_passes(
                         let k = sort_key(depth_at(sub, e), s);
                         if is_candidate(k, bound[i], opaque.keys[i]) {
                             candidates += 1;
-                            nearest[i] = nearest[i].min(k);
+                            insert(&mut nearest[i * per..i * per + take], k);
                         }
                     });
                 return candidates > before || !culls;
@@ -182,15 +233,15 @@ pub(crate) fn peel_passes(
             for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
                 let start = tile.local(x0, y);
                 let end = start + depths.len();
-                let near = &mut nearest[start..end];
+                let near = nearest[start * per..end * per].chunks_exact_mut(per);
                 let pixels = bound[start..end].iter().zip(&opaque.keys[start..end]);
-                for ((&depth, n), (&bound, &opaque)) in depths.iter().zip(near).zip(pixels) {
+                for ((&depth, slots), (&bound, &opaque)) in depths.iter().zip(near).zip(pixels) {
                     // Without a branch (so that it vectorises): a key that
-                    // is not a candidate leaves `nearest` as it is.
+                    // is not a candidate leaves the slots as they are.
                     let k = sort_key(depth, s);
                     let c = is_candidate(k, bound, opaque);
                     candidates += u64::from(c);
-                    *n = (*n).min(if c { k } else { u64::MAX });
+                    insert(&mut slots[..take], if c { k } else { u64::MAX });
                 }
             });
             candidates > before || !culls
@@ -200,30 +251,43 @@ pub(crate) fn peel_passes(
         }
         // (Without culls every triangle was visited: count them as counted.)
         let candidates = if culls { total - fragments } else { candidates };
+        // Each pixel's slots in use, in order: the layers one-layer passes
+        // would peel there one after the other, composited in that order
+        // (one round a layer, each round's fragments shaded by triangle).
         let mut peeled = 0u64;
+        let mut deepest = 0usize;
         for i in 0..n {
-            let k = nearest[i];
-            if k == u64::MAX {
+            let slots = &nearest[i * per..i * per + take];
+            let c = slots.iter().take_while(|&&k| k != u64::MAX).count();
+            if c < take {
                 done[i] = true;
-                continue;
             }
-            peeled += 1;
-            bound[i] = next_bound(k);
-            if acc[i].is_opaque() {
-                continue;
+            if c > 0 {
+                bound[i] = next_bound(slots[c - 1]);
             }
-            todo.push(((k & 0xffff_ffff) as u32, i as u32));
+            peeled += c as u64;
+            deepest = deepest.max(c);
         }
-        // This pass's fragments, one per pixel, shaded by triangle.
-        shade_each_pixel_once(prep, tile, &mut todo, params, |_, i, f| {
-            acc[i] = under(acc[i], f)
-        });
-        todo.clear();
+        for round in 0..deepest {
+            for i in 0..n {
+                let k = nearest[i * per + round];
+                if k != u64::MAX && !acc[i].is_opaque() {
+                    todo.push(((k & 0xffff_ffff) as u32, i as u32));
+                }
+            }
+            shade_each_pixel_once(prep, tile, &mut todo, params, |_, i, f| {
+                acc[i] = under(acc[i], f)
+            });
+            todo.clear();
+        }
         if peeled == 0 {
             break;
         }
+        // The one-layer passes this one stands for (the last of them peels
+        // at every pixel that still had a candidate).
+        passes += deepest as u32 - 1;
         fragments += peeled;
-        layers += 1;
+        layers += deepest as u32;
         left_out = candidates - peeled;
         if left_out == 0 {
             break;
@@ -488,7 +552,7 @@ pub(crate) mod tests {
         let (mut tiles, mut culled) = (0, 0);
         for preset in CROWDED {
             each_tile(preset, 96, 80, |prep, tile, list, o, params| {
-                for k in [None, Some(1), Some(3), Some(8)] {
+                for k in [None, Some(1), Some(3), Some(5), Some(8)] {
                     let a = peel_passes(prep, tile, list, o, params, k, Cull::Proven);
                     let b = peel_passes(prep, tile, list, o, params, k, Cull::Nothing);
                     let bits = |p: &Peeled| -> Vec<[u32; 6]> {
