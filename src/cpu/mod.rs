@@ -125,6 +125,9 @@ impl BackEnd for CpuRenderer {
             // 2-core machine, loaded), dualpeel took 0.76x (spheres:count=64,
             // 1.89 s vs 2.49 s) and 0.74x (count=512, 13.4 s vs 18.1 s) of
             // peel's time in about half its passes: 1.5 peel passes each.
+            // (Measured when peeling rasterized once per layer; since it
+            // takes `peel::LAYERS_PER_PASS` layers at a time, a layer costs
+            // less than this model says. Not re-measured.)
             Strategy::DualPeel => 1.5 * f64::from(strategy.passes(demand)),
             _ => pass_cost(strategy, demand, PEEL_MAX_LAYERS),
         }
