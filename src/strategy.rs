@@ -454,10 +454,10 @@ pub static TABLE: [Entry; 12] = [
         stability: &[Strategy::DualPeel],
         storage: Storage {
             // Per pixel: front and back bounds, the pass's nearest and
-            // farthest keys (32 bytes), the back accumulator (24) and the
+            // farthest slots, the counts, the back accumulator (24) and the
             // layer count (4); the front accumulator is the frame's, as
             // peeling's (`cpu/dualpeel.rs`).
-            cpu: |_, d| per_pixel(32 + 24 + 4)(d),
+            cpu: |_, d| per_pixel(crate::cpu::dualpeel::CPU_BYTES_PER_PIXEL)(d),
             // Bounds and nearest/farthest keys (32), the front and back f32
             // accumulators with their transmittance (64) and the per-pixel
             // layer count (4) (`gpu/dualpeel.rs`).
@@ -1274,7 +1274,11 @@ mod tests {
         assert_eq!(Strategy::ZBuffer.cpu_bytes(&d), 0);
         // Dual peeling: two layers a pass; hybrid: K layers and the tail.
         assert_eq!(Strategy::DualPeel.passes(&d), 5);
-        assert_eq!(Strategy::DualPeel.cpu_bytes(&d), 6000);
+        // Bounds (16), 4 nearest and 4 farthest slots and the last of each
+        // (80), the counts (8), the back accumulator (24), the layers (4).
+        assert_eq!(Strategy::DualPeel.cpu_bytes(&d), 100 * 132);
+        // The bound and 8 slots, and the last slot in use.
+        assert_eq!(Strategy::Peel { max_layers: None }.cpu_bytes(&d), 100 * 80);
         assert_eq!(Strategy::Hybrid { k: 4 }.passes(&d), 5);
         assert_eq!(Strategy::Hybrid { k: 10 }.passes(&d), 10);
         assert_eq!(Strategy::Hybrid { k: 2 }.gpu_bytes(&d), 8400);

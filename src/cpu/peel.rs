@@ -131,16 +131,35 @@ pub(crate) fn peel_passes(
     max_layers: Option<u32>,
     cull: Cull,
 ) -> Peeled {
-    let culls = cull == Cull::Proven;
-    // Layers taken per rasterization: the plain algorithm's one, or
-    // `LAYERS_PER_PASS` (see there).
-    let per = if culls { LAYERS_PER_PASS } else { 1 };
+    match cull {
+        Cull::Proven => {
+            peel_slots::<LAYERS_PER_PASS>(prep, tile, list, opaque, params, max_layers, true)
+        }
+        // The plain algorithm: one layer per rasterization.
+        Cull::Nothing => peel_slots::<1>(prep, tile, list, opaque, params, max_layers, false),
+    }
+}
+
+/// Peeling with `K` slots per pixel (a constant, so that the insertion
+/// chain unrolls), culling where `culls`. Every candidate goes into the
+/// `K` slots; a pass limited by `max_layers` to `take < K` layers peels
+/// the first `take` (the nearest) and tests the cull against slot
+/// `take - 1`.
+fn peel_slots<const K: usize>(
+    prep: &Prepared,
+    tile: &Tile,
+    list: &[u32],
+    opaque: &OpaqueTile,
+    params: ShadeParams,
+    max_layers: Option<u32>,
+    culls: bool,
+) -> Peeled {
     let n = tile.len();
     let mut passes = 0u32;
     let mut bound = vec![FIRST_BOUND; n];
-    // Per pixel, `per` slots: the pass's nearest candidates so far in
+    // Per pixel, `K` slots: the pass's nearest candidates so far in
     // ascending order, `u64::MAX` where there are fewer.
-    let mut nearest = vec![u64::MAX; n * per];
+    let mut nearest = vec![[u64::MAX; K]; n];
     // Per pixel, its last slot in use this pass (for `Blocks::maxima`).
     let mut last = vec![u64::MAX; n];
     let mut acc = vec![Accum::CLEAR; n];
@@ -175,10 +194,10 @@ pub(crate) fn peel_passes(
         // The layers this pass may take: at most what `max_layers` leaves.
         let take = match max_layers {
             Some(k) if layers >= k => break,
-            Some(k) => per.min((k - layers) as usize),
-            None => per,
+            Some(k) => K.min((k - layers) as usize),
+            None => K,
         };
-        nearest.fill(u64::MAX);
+        nearest.fill([u64::MAX; K]);
         near_max.fill(u64::MAX);
         passes += 1;
         let first = passes == 1;
@@ -187,7 +206,7 @@ pub(crate) fn peel_passes(
         // Inserts candidate `k` into pixel `i`'s ascending slots, the last
         // falling out: a chain of min and max, without a branch (with `per`
         // = 1, the minimum).
-        let insert = |slots: &mut [u64], k: u64| {
+        let insert = |slots: &mut [u64; K], k: u64| {
             let mut v = k;
             for s in slots.iter_mut() {
                 let lo = (*s).min(v);
@@ -208,7 +227,7 @@ pub(crate) fn peel_passes(
                 // it can displace no slot.
                 visited += 1;
                 if visited % NEAR_REFRESH == 0 {
-                    for (l, slots) in last.iter_mut().zip(nearest.chunks_exact(per)) {
+                    for (l, slots) in last.iter_mut().zip(&nearest) {
                         *l = slots[take - 1];
                     }
                     blocks.maxima(tile, &last, &mut near_max);
@@ -225,7 +244,7 @@ pub(crate) fn peel_passes(
                         let k = sort_key(depth_at(sub, e), s);
                         if is_candidate(k, bound[i], opaque.keys[i]) {
                             candidates += 1;
-                            insert(&mut nearest[i * per..i * per + take], k);
+                            insert(&mut nearest[i], k);
                         }
                     });
                 return candidates > before || !culls;
@@ -233,7 +252,7 @@ pub(crate) fn peel_passes(
             for_each_span(sub, tile.x0, tile.y0, tile.x1, tile.y1, |x0, y, depths| {
                 let start = tile.local(x0, y);
                 let end = start + depths.len();
-                let near = nearest[start * per..end * per].chunks_exact_mut(per);
+                let near = &mut nearest[start..end];
                 let pixels = bound[start..end].iter().zip(&opaque.keys[start..end]);
                 for ((&depth, slots), (&bound, &opaque)) in depths.iter().zip(near).zip(pixels) {
                     // Without a branch (so that it vectorises): a key that
@@ -241,7 +260,7 @@ pub(crate) fn peel_passes(
                     let k = sort_key(depth, s);
                     let c = is_candidate(k, bound, opaque);
                     candidates += u64::from(c);
-                    insert(&mut slots[..take], if c { k } else { u64::MAX });
+                    insert(slots, if c { k } else { u64::MAX });
                 }
             });
             candidates > before || !culls
@@ -257,7 +276,7 @@ pub(crate) fn peel_passes(
         let mut peeled = 0u64;
         let mut deepest = 0usize;
         for i in 0..n {
-            let slots = &nearest[i * per..i * per + take];
+            let slots = &nearest[i][..take];
             let c = slots.iter().take_while(|&&k| k != u64::MAX).count();
             if c < take {
                 done[i] = true;
@@ -269,8 +288,8 @@ pub(crate) fn peel_passes(
             deepest = deepest.max(c);
         }
         for round in 0..deepest {
-            for i in 0..n {
-                let k = nearest[i * per + round];
+            for (i, slots) in nearest.iter().enumerate() {
+                let k = slots[round];
                 if k != u64::MAX && !acc[i].is_opaque() {
                     todo.push(((k & 0xffff_ffff) as u32, i as u32));
                 }
@@ -533,6 +552,103 @@ pub(crate) mod tests {
             let o = opaque_tile(&prep, t, &opaque[t.index], params, [0.1, 0.2, 0.3, 1.0]);
             f(&prep, t, &translucent[t.index], &o, params);
         }
+    }
+
+    /// Per pixel of `tile`, the keys of every fragment of `list` in front
+    /// of the opaque surface, ascending: what peeling must peel, found by
+    /// brute force (every triangle rasterized, nothing culled).
+    pub(crate) fn candidates_sorted(
+        prep: &Prepared,
+        tile: &Tile,
+        list: &[u32],
+        opaque: &OpaqueTile,
+    ) -> Vec<Vec<u64>> {
+        let mut keys = vec![Vec::new(); tile.len()];
+        for &s in list {
+            let sub = &prep.subs[s as usize];
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    let i = tile.local(x, y);
+                    let k = sort_key(depth_at(sub, e), s);
+                    if k < opaque.keys[i] {
+                        keys[i].push(k);
+                    }
+                });
+        }
+        for k in &mut keys {
+            k.sort_unstable();
+        }
+        keys
+    }
+
+    /// The fragment of key `k` at tile-local pixel `i`, shaded one at a
+    /// time (`shade`, which the batched paths equal bit for bit).
+    pub(crate) fn fragment_of(
+        prep: &Prepared,
+        tile: &Tile,
+        i: usize,
+        k: u64,
+        params: ShadeParams,
+    ) -> crate::fragment::Fragment {
+        let w = tile.width() as usize;
+        let sub = &prep.subs[(k & 0xffff_ffff) as usize];
+        let (x, y) = (tile.x0 + (i % w) as u32, tile.y0 + (i / w) as u32);
+        crate::cpu::shade::shade(prep, sub, x, y, params)
+    }
+
+    /// Peeling is the sorted candidates composited front to back, the
+    /// first `max_layers` of each pixel: against that brute force (not
+    /// against the plain path, which shares the pass loop), every tile of
+    /// six crowded scenes, unlimited and with limits that cut a
+    /// rasterization's 8 layers short or leave some over.
+    #[test]
+    fn peeling_is_the_sorted_candidates_front_to_back() {
+        let mut cut = 0;
+        for preset in CROWDED {
+            each_tile(preset, 96, 80, |prep, tile, list, o, params| {
+                if list.is_empty() {
+                    return;
+                }
+                let keys = candidates_sorted(prep, tile, list, o);
+                for limit in [None, Some(2), Some(9), Some(13)] {
+                    let p = peel_layers(prep, tile, list, o, params, limit);
+                    let (mut fragments, mut layers, mut left) = (0u64, 0u32, 0u64);
+                    for (i, k) in keys.iter().enumerate() {
+                        let take = limit.map_or(k.len(), |l| k.len().min(l as usize));
+                        let mut acc = Accum::CLEAR;
+                        for &key in &k[..take] {
+                            if !acc.is_opaque() {
+                                acc = under(acc, &fragment_of(prep, tile, i, key, params));
+                            }
+                        }
+                        let what = format!("{preset} tile {} pixel {i} peel:{limit:?}", tile.index);
+                        let bits = |a: Accum| {
+                            let (c, t) = (a.color, a.transmittance);
+                            [c.x, c.y, c.z, t.x, t.y, t.z].map(f32::to_bits)
+                        };
+                        assert_eq!(bits(p.acc[i]), bits(acc), "{what}");
+                        let bound = if take > 0 {
+                            next_bound(k[take - 1])
+                        } else {
+                            FIRST_BOUND
+                        };
+                        assert_eq!(p.bound[i], bound, "{what}");
+                        fragments += take as u64;
+                        layers = layers.max(take as u32);
+                        left += (k.len() - take) as u64;
+                    }
+                    cut += usize::from(left > 0);
+                    assert_eq!(
+                        (p.fragments, p.layers, p.left_out, p.passes),
+                        (fragments, layers, left, layers.max(1)),
+                        "{preset} tile {} peel:{limit:?}",
+                        tile.index
+                    );
+                }
+            });
+        }
+        // Not vacuous: limits left layers over in many tiles.
+        assert!(cut > 50, "{cut}");
     }
 
     /// Scenes whose tiles hold hundreds of triangles (the skip within a
