@@ -564,17 +564,7 @@ pub(crate) mod tests {
         opaque: &OpaqueTile,
     ) -> Vec<Vec<u64>> {
         let mut keys = vec![Vec::new(); tile.len()];
-        for &s in list {
-            let sub = &prep.subs[s as usize];
-            sub.tri
-                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
-                    let i = tile.local(x, y);
-                    let k = sort_key(depth_at(sub, e), s);
-                    if k < opaque.keys[i] {
-                        keys[i].push(k);
-                    }
-                });
-        }
+        opaque.for_each_in_front(prep, tile, list, |i, _, _, _, k| keys[i].push(k));
         for k in &mut keys {
             k.sort_unstable();
         }
