@@ -329,9 +329,30 @@ mod tests {
     /// the pass loop), every tile of six crowded scenes.
     #[test]
     fn dual_peeling_is_the_sorted_candidates_from_both_ends() {
+        let deep = dual_against_sorted(&CROWDED, 96, 80);
+        // Not vacuous: tiles deeper than one rasterization's passes.
+        assert!(deep > 10, "{deep}");
+    }
+
+    /// As above, on scenes whose triangles cross in depth (hair's strands,
+    /// a thousand smoke particles) in tiles with hundreds of them: a
+    /// triangle's least key then says little of its key at a given pixel,
+    /// so pixels' nearest and farthest slots fill in no particular order
+    /// and the `between` cull, refreshed every `NEAR_REFRESH` triangles,
+    /// must test against the last slot in use.
+    #[test]
+    fn dual_peeling_of_crossing_geometry_is_the_sorted_candidates() {
+        let deep = dual_against_sorted(&["hair", "smoke:particles=1000"], 128, 96);
+        assert!(deep > 10, "{deep}");
+    }
+
+    /// Checks every tile of each preset at `w x h` against the sorted
+    /// candidates, split in halves; returns the tiles deeper than one
+    /// rasterization's passes.
+    fn dual_against_sorted(presets: &[&str], w: u32, h: u32) -> usize {
         let mut deep = 0;
-        for preset in CROWDED {
-            each_tile(preset, 96, 80, |prep, tile, list, o, params| {
+        for &preset in presets {
+            each_tile(preset, w, h, |prep, tile, list, o, params| {
                 if list.is_empty() {
                     return;
                 }
@@ -369,8 +390,7 @@ mod tests {
                 );
             });
         }
-        // Not vacuous: tiles deeper than one rasterization's passes.
-        assert!(deep > 10, "{deep}");
+        deep
     }
 
     #[test]

@@ -227,4 +227,66 @@ mod tests {
         }
         assert!(tiles >= 6 && fragments > 10_000, "{tiles} {fragments}");
     }
+
+    /// Each pixel's MBOIT colour is its own fragments' moments and
+    /// weighted sums, resolved: a reference that keeps one `Moments` and
+    /// one `Weighted` per pixel (no packed rows, no strides), fed the same
+    /// fragments in the same raster order, so the values agree bit for
+    /// bit. Neighbouring pixels hold different moments here (lit spheres'
+    /// edges, smoke's particles), so a pass that read another pixel's row
+    /// would differ.
+    #[test]
+    fn each_pixel_is_resolved_from_its_own_moments() {
+        let (mut tiles, mut differ) = (0, 0);
+        for preset in ["spheres:count=8", "smoke:particles=100", "shading"] {
+            each_tile(preset, 96, 64, |prep, tile, list, opaque, params| {
+                if list.is_empty() {
+                    return;
+                }
+                tiles += 1;
+                let warp = DepthWarp::new(0.1, 100.0);
+                let n = tile.len();
+                let mut frags: Vec<Vec<(f32, [f32; 3], [f32; 3])>> = vec![Vec::new(); n];
+                opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
+                    frags[i].push((warp.warp(f.depth), f.color, f.opacity))
+                });
+                // Not vacuous: some pixel's moments differ from the next
+                // pixel's.
+                differ += frags.windows(2).filter(|w| w[0] != w[1]).count();
+                for set in MomentSet::ALL {
+                    let out = mboit_tile(prep, tile, list, opaque, params, set, warp);
+                    let (mut guarded, mut underflow) = (0u64, 0u64);
+                    for (i, px) in frags.iter().enumerate() {
+                        let mut m = Moments::default();
+                        for &(z, _, a) in px {
+                            add_moments(&mut m, &moment_terms(set, z, a));
+                        }
+                        let mut w = Weighted::default();
+                        for &(z, c, a) in px {
+                            let (t, g) = transmittance(set, &m, z);
+                            add_weighted(&mut w, &weighted_terms(t, c, a, g));
+                        }
+                        let (want, under) = resolve(m.b0, &w, opaque.base[i]);
+                        guarded += u64::from(w.guarded > 0.0);
+                        underflow += u64::from(under);
+                        assert_eq!(
+                            out.pixels[i].map(f32::to_bits),
+                            want.map(f32::to_bits),
+                            "{preset} {set:?} tile {} pixel {i}: {} fragments",
+                            tile.index,
+                            px.len()
+                        );
+                    }
+                    let total: usize = frags.iter().map(Vec::len).sum();
+                    assert_eq!(
+                        (out.fragments, out.guarded_pixels, out.underflow_pixels),
+                        (total as u64, guarded, underflow),
+                        "{preset} {set:?} tile {}",
+                        tile.index
+                    );
+                }
+            });
+        }
+        assert!(tiles >= 6 && differ > 1_000, "{tiles} {differ}");
+    }
 }
