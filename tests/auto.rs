@@ -42,9 +42,11 @@ fn auto_picks_by_scene() {
         f.auto.unwrap().chosen
     };
     assert_eq!(pick("stack"), Strategy::PainterObject);
-    // Depth complexity 2: one dual pass (1.5 by the CPU's cost model)
-    // against peel:2's 3 (its formula counts a last, empty pass).
-    assert_eq!(pick("cyclic"), Strategy::DualPeel);
+    // Depth complexity 2, no exact painter: the A-buffer, which measured
+    // cheaper on the CPU than peeling and dual peeling at every depth
+    // (`oit::cpu::peel_cost`; on `cyclic` at 1024x1024, warm, 24-32 ms
+    // against peel's 26-34 and dual's 27-35).
+    assert_eq!(pick("cyclic"), Strategy::ABuffer);
     assert_eq!(pick("spheres:count=27,segments=8"), Strategy::ABuffer);
 }
 

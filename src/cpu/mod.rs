@@ -40,10 +40,32 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tiles::Tile;
 
-/// The deepest view in which `auto` on the CPU peels rather than builds an
-/// A-buffer: a peel pass costs one rasterization of the translucent
-/// geometry, the A-buffer two plus its sort.
-pub const PEEL_MAX_LAYERS: u32 = 2;
+/// The A-buffer's cost in `auto`'s model on the CPU (`BackEnd::cost`'s
+/// units, rasterization passes: its raster pass, the placing and sorting of
+/// keys, the compositing). The exact alternatives are priced against it by
+/// measurement, [`peel_cost`].
+pub const ABUFFER_COST: f64 = 3.0;
+
+/// The cost of peeling `layers` layers on the CPU, against
+/// [`ABUFFER_COST`]: `ABUFFER_COST * (1.05 + 0.02 * layers)`. Fitted to
+/// callgrind's instruction counts of `render_frame` (one thread) on `stack`
+/// views of depth 1, 2, 4 (1024x1024) and 16, 64 (512x512): peeling took
+/// 1.057, 1.065, 1.085, 1.29 and 2.36 times the A-buffer's instructions
+/// (the formula: 1.07, 1.09, 1.13, 1.37, 2.33). Warm frames at 1024x1024
+/// (median of 5, three rounds, this noisy 2-core machine) agree: peeling
+/// 1.0-1.2x the A-buffer's time at depth 2-12, 0.75-1.0x at depth 1.
+/// Since peeling takes `peel::LAYERS_PER_PASS` layers per rasterization
+/// and the A-buffer one pass, the A-buffer is the cheaper exact strategy
+/// at every depth measured; `auto` peels on the CPU only where a strategy
+/// ties (it never does by this formula) or the A-buffer is missing.
+pub fn peel_cost(layers: u32) -> f64 {
+    ABUFFER_COST * (1.05 + 0.02 * f64::from(layers))
+}
+
+/// Dual peeling against peeling the same depth on the CPU: measured as
+/// above, dual peeling took 1.31, 1.28, 1.23, 1.16 and 1.19 times
+/// peeling's instructions at depth 1, 2, 4, 16 and 64.
+pub const DUAL_OVER_PEEL: f64 = 1.25;
 
 /// What a strategy returns for one tile.
 #[derive(Default)]
@@ -116,20 +138,18 @@ impl BackEnd for CpuRenderer {
         Backend::Cpu
     }
 
-    /// A peel pass costs one rasterization of the translucent geometry; the
-    /// A-buffer two plus its sort ([`PEEL_MAX_LAYERS`]).
+    /// Measured against the A-buffer ([`ABUFFER_COST`], [`peel_cost`],
+    /// [`DUAL_OVER_PEEL`]); hybrid:K, exact only where it peels every
+    /// layer, as peeling them (measured 1.14x and 1.32x the A-buffer at
+    /// depth 2 and 16, within 7% of peeling); the painters one pass.
     fn cost(&self, strategy: &Strategy, demand: &Demand) -> f64 {
+        let depth = demand.max_depth;
         match strategy {
-            // A dual pass keeps two keys per candidate and shades up to two
-            // fragments a pixel: measured at 512x512 (`oit compare`, this
-            // 2-core machine, loaded), dualpeel took 0.76x (spheres:count=64,
-            // 1.89 s vs 2.49 s) and 0.74x (count=512, 13.4 s vs 18.1 s) of
-            // peel's time in about half its passes: 1.5 peel passes each.
-            // (Measured when peeling rasterized once per layer; since it
-            // takes `peel::LAYERS_PER_PASS` layers at a time, a layer costs
-            // less than this model says. Not re-measured.)
-            Strategy::DualPeel => 1.5 * f64::from(strategy.passes(demand)),
-            _ => pass_cost(strategy, demand, PEEL_MAX_LAYERS),
+            Strategy::ABuffer => ABUFFER_COST,
+            Strategy::Peel { max_layers } => peel_cost(max_layers.map_or(depth, |k| k.min(depth))),
+            Strategy::Hybrid { k } => peel_cost((*k).min(depth)),
+            Strategy::DualPeel => DUAL_OVER_PEEL * peel_cost(depth),
+            _ => pass_cost(strategy, demand, 2),
         }
     }
 
@@ -358,29 +378,44 @@ mod tests {
         assert!(!Arc::ptr_eq(&one, &three));
     }
 
-    /// The CPU's cost model for `auto`: a dual-peeling pass costs 1.5 peel
-    /// passes (measured, see `cost`), every other strategy its
-    /// `pass_cost`; so for a view of depth 8 dual peeling, in about half
-    /// peeling's passes, is planned the cheaper.
+    /// The CPU's cost model for `auto`, as measured (see `peel_cost`): the
+    /// A-buffer below peeling at every depth, peeling below dual peeling,
+    /// a painter below all; peeling's cost grows with its layers.
     #[test]
-    fn dual_peeling_costs_one_and_a_half_peel_passes() {
+    fn the_cost_model_orders_the_exact_strategies_as_measured() {
         let r = CpuRenderer::new(Some(1)).unwrap();
-        let demand = Demand {
-            pixels: 64,
-            tiles: 1,
-            fragments: 200,
-            max_depth: 8,
+        let cost = |s: Strategy, depth: u32| {
+            r.cost(
+                &s,
+                &Demand {
+                    pixels: 64,
+                    tiles: 1,
+                    fragments: 200,
+                    max_depth: depth,
+                },
+            )
         };
-        let dual = Strategy::DualPeel;
-        assert_eq!(
-            r.cost(&dual, &demand),
-            1.5 * f64::from(dual.passes(&demand))
-        );
-        let peel = Strategy::Peel { max_layers: None };
-        assert_eq!(
-            r.cost(&peel, &demand),
-            pass_cost(&peel, &demand, PEEL_MAX_LAYERS)
-        );
-        assert!(r.cost(&dual, &demand) < r.cost(&peel, &demand));
+        for depth in [1, 2, 3, 8, 64] {
+            let peel = cost(Strategy::Peel { max_layers: None }, depth);
+            let abuffer = cost(Strategy::ABuffer, depth);
+            assert_eq!(abuffer, ABUFFER_COST);
+            assert_eq!(peel, peel_cost(depth));
+            assert_eq!(
+                cost(
+                    Strategy::Peel {
+                        max_layers: Some(depth)
+                    },
+                    depth
+                ),
+                peel
+            );
+            assert_eq!(cost(Strategy::Hybrid { k: depth }, depth), peel);
+            assert!(abuffer < peel, "depth {depth}");
+            assert!(peel < cost(Strategy::DualPeel, depth), "depth {depth}");
+            assert!(cost(Strategy::PainterObject, depth) < abuffer);
+        }
+        assert!(peel_cost(2) < peel_cost(8));
+        // The fit's points (see `peel_cost`): depth 64 at 2.33x.
+        assert!((peel_cost(64) / ABUFFER_COST - 2.33).abs() < 1e-9);
     }
 }

@@ -19,11 +19,13 @@
 //!    (depth, primitive id) order at every pixel: checked, not assumed, so
 //!    `auto` is as exact as the A-buffer (up to the rounding of over
 //!    against under). Peeling is exact with exactly the needed number of
-//!    layers. On the CPU a peel pass costs one rasterization of the
-//!    translucent geometry and the A-buffer two plus a sort, so peeling wins
-//!    only up to `cpu::PEEL_MAX_LAYERS` layers; on the GPU, where a pass
-//!    is a cheap draw but the A-buffer needs atomics and a sorting resolve,
-//!    up to `gpu::PEEL_MAX_LAYERS`. Each back end keeps its model
+//!    layers. On the CPU, where peeling takes 8 layers per rasterization,
+//!    the A-buffer measured cheaper than peeling at every depth and
+//!    peeling cheaper than dual peeling (`cpu::peel_cost`), so `auto`
+//!    runs the A-buffer unless a painter is exact; on the GPU, where a
+//!    pass is a cheap draw but the A-buffer needs atomics and a sorting
+//!    resolve, peeling wins up to `gpu::PEEL_MAX_LAYERS`. Each back end
+//!    keeps its model
 //!    (`BackEnd::cost`).
 
 use crate::backend::BackEnd;

@@ -147,7 +147,8 @@ mod tests {
             }
         }
         fn cost(&self, s: &Strategy, d: &Demand) -> f64 {
-            pass_cost(s, d, crate::cpu::PEEL_MAX_LAYERS)
+            // The plain pass-count model (the A-buffer as 3 passes).
+            pass_cost(s, d, 2)
         }
         fn draw(&self, _: &Scene, opts: &RenderOptions) -> Result<Drawn> {
             self.drawn.borrow_mut().push(opts.strategy);
