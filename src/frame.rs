@@ -43,7 +43,9 @@ pub struct Stages {
     /// For the A-buffer: `translucent_ms` split into its passes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub abuffer: Option<AbufferStages>,
-    /// Copying the tiles into the frame and summing their counters.
+    /// Summing the tiles' counters (and placing an overflow map). Each
+    /// band of tiles copies its pixels into the frame as it finishes,
+    /// within `tiles_ms`.
     pub gather_ms: f64,
 }
 

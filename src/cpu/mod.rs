@@ -210,70 +210,74 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     // reports the frame's total (what a whole-frame implementation needs).
     // Tiles run concurrently: each gets an equal share of the memory budget.
     let tile_budget = opts.max_memory / rayon::current_num_threads().max(1) as u64;
+    // Every pixel lies in one tile, so the frame starts zeroed (pages a
+    // band's copy touches first) rather than filled. Tiles run band by band
+    // of tile rows, the bands and their tiles in parallel: a band copies
+    // its tiles' pixels into its frame rows and frees them, so the pixels
+    // of only the bands in hand are held apart from the frame (a first
+    // frame faulted in every tile's pixels before, 16 MB at 1024x1024).
     let tiles_start = Instant::now();
-    let outs: Vec<(TileOut, u64, f64, f64)> = tiles
-        .par_iter()
-        .map(|t| -> Result<(TileOut, u64, f64, f64)> {
-            let opaque_start = Instant::now();
-            let o = opaque::opaque_tile(&prep, t, &opaque_lists[t.index], params, opts.background);
-            let opaque_ms = ms(opaque_start);
-            let translucent_start = Instant::now();
-            let list = &translucent_lists[t.index];
-            let out = match opts.strategy {
-                Strategy::ABuffer => {
-                    abuffer::abuffer_tile(&prep, t, list, &o, params, tile_budget)?
-                }
-                Strategy::Peel { max_layers } => {
-                    peel::peel_tile(&prep, t, list, &o, params, max_layers)
-                }
-                Strategy::PainterObject | Strategy::PainterTriangle => {
-                    painter::painter_tile(&prep, t, list, &o, params)
-                }
-                Strategy::ZBuffer => zbuffer_tile(&prep, t, list, &o),
-                Strategy::DualPeel => dualpeel::dualpeel_tile(&prep, t, list, &o, params),
-                Strategy::Hybrid { k } => hybrid::hybrid_tile(&prep, t, list, &o, params, k),
-                Strategy::Mlab { k } => mlab::mlab_tile(&prep, t, list, &o, params, k),
-                Strategy::Fixed { l, overflow } => {
-                    fixed::fixed_tile(&prep, t, list, &o, params, l, overflow)
-                }
-                Strategy::Wboit { weight, fp16 } => {
-                    wboit::wboit_tile(&prep, t, list, &o, params, weight, fp16)
-                }
-                Strategy::Mboit { moments } => {
-                    let cam = scene.camera_or_framing();
-                    let warp = crate::composite::mboit::DepthWarp::new(cam.znear, cam.zfar);
-                    mboit::mboit_tile(&prep, t, list, &o, params, moments, warp)
-                }
-                Strategy::Auto => {
-                    return Err(Error::option(
-                        "strategy",
-                        "auto reached the CPU's draw unresolved (the driver plans it first)",
-                    ))
-                }
-            };
-            Ok((out, o.fragments, opaque_ms, ms(translucent_start)))
-        })
-        .collect::<Result<_>>()?;
-    stages.tiles_ms = ms(tiles_start);
-    let gather_start = Instant::now();
-    // Every pixel lies in one tile, so the frame starts zeroed (pages the
-    // copy below touches first) rather than filled, and each band of tile
-    // rows is copied row by row from its tiles, the bands in parallel.
     let mut frame = Frame::filled(w, h, [0.0; 4]);
     memory::advise_huge_pages_init(&mut frame.pixels);
+    let run_tile = |t: &Tile| -> Result<(TileOut, u64, f64, f64)> {
+        let opaque_start = Instant::now();
+        let o = opaque::opaque_tile(&prep, t, &opaque_lists[t.index], params, opts.background);
+        let opaque_ms = ms(opaque_start);
+        let translucent_start = Instant::now();
+        let list = &translucent_lists[t.index];
+        let out = match opts.strategy {
+            Strategy::ABuffer => abuffer::abuffer_tile(&prep, t, list, &o, params, tile_budget)?,
+            Strategy::Peel { max_layers } => {
+                peel::peel_tile(&prep, t, list, &o, params, max_layers)
+            }
+            Strategy::PainterObject | Strategy::PainterTriangle => {
+                painter::painter_tile(&prep, t, list, &o, params)
+            }
+            Strategy::ZBuffer => zbuffer_tile(&prep, t, list, &o),
+            Strategy::DualPeel => dualpeel::dualpeel_tile(&prep, t, list, &o, params),
+            Strategy::Hybrid { k } => hybrid::hybrid_tile(&prep, t, list, &o, params, k),
+            Strategy::Mlab { k } => mlab::mlab_tile(&prep, t, list, &o, params, k),
+            Strategy::Fixed { l, overflow } => {
+                fixed::fixed_tile(&prep, t, list, &o, params, l, overflow)
+            }
+            Strategy::Wboit { weight, fp16 } => {
+                wboit::wboit_tile(&prep, t, list, &o, params, weight, fp16)
+            }
+            Strategy::Mboit { moments } => {
+                let cam = scene.camera_or_framing();
+                let warp = crate::composite::mboit::DepthWarp::new(cam.znear, cam.zfar);
+                mboit::mboit_tile(&prep, t, list, &o, params, moments, warp)
+            }
+            Strategy::Auto => {
+                return Err(Error::option(
+                    "strategy",
+                    "auto reached the CPU's draw unresolved (the driver plans it first)",
+                ))
+            }
+        };
+        Ok((out, o.fragments, opaque_ms, ms(translucent_start)))
+    };
     let tx = tiles_x as usize;
-    if tx > 0 {
-        frame
+    let outs: Vec<(TileOut, u64, f64, f64)> = if tx == 0 {
+        Vec::new()
+    } else {
+        let bands = frame
             .pixels
             .par_chunks_mut(w as usize * TILE as usize)
-            .zip(outs.par_chunks(tx))
             .zip(tiles.par_chunks(tx))
-            .for_each(|((band, outs), tiles)| {
-                for (t, (out, ..)) in tiles.iter().zip(outs) {
+            .map(|(band, row)| -> Result<Vec<(TileOut, u64, f64, f64)>> {
+                let mut outs: Vec<_> = row.par_iter().map(run_tile).collect::<Result<_>>()?;
+                for (t, (out, ..)) in row.iter().zip(&mut outs) {
                     copy_tile_rows(t, w, &out.pixels, band);
+                    out.pixels = Vec::new();
                 }
-            });
-    }
+                Ok(outs)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        bands.into_iter().flatten().collect()
+    };
+    stages.tiles_ms = ms(tiles_start);
+    let gather_start = Instant::now();
     let mut stats = RenderStats::default();
     let mut overflow_map = outs
         .iter()
