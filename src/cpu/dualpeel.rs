@@ -335,7 +335,8 @@ mod tests {
     }
 
     /// As above, on scenes whose triangles cross in depth (hair's strands,
-    /// a thousand smoke particles) in tiles with hundreds of them: a
+    /// a thousand smoke particles) in tiles with hundreds of them, and on
+    /// small triangles over deep pixels: a
     /// triangle's least key then says little of its key at a given pixel,
     /// so pixels' nearest and farthest slots fill in no particular order
     /// and the `between` cull, refreshed every `NEAR_REFRESH` triangles,
@@ -343,6 +344,12 @@ mod tests {
     #[test]
     fn dual_peeling_of_crossing_geometry_is_the_sorted_candidates() {
         let deep = dual_against_sorted(&["hair", "smoke:particles=1000"], 128, 96);
+        assert!(deep > 10, "{deep}");
+        // Small triangles (under `spans::WIDE` columns: the per-pixel
+        // path) over pixels deeper than one rasterization's 8 layers: a
+        // 6x6x6 grid of spheres, 12 layers deep (`deep` counts the tiles
+        // with such pixels).
+        let deep = dual_against_sorted(&["spheres:count=216,segments=16"], 160, 128);
         assert!(deep > 10, "{deep}");
     }
 

@@ -320,7 +320,10 @@ pub fn choose(a: &Analysis, backend: &dyn BackEnd) -> AutoChoice {
             a.painter_triangle.reason, a.painter_object.reason
         ),
         _ => {
-            let others: Vec<String> = exact[1..].iter().map(|(s, c)| format!("{s} {c:.2}")).collect();
+            let others: Vec<String> = exact[1..]
+                .iter()
+                .map(|(s, c)| format!("{s} {c:.2}"))
+                .collect();
             format!(
                 "no painter's order is exact ({}); depth complexity {k}: {chosen} costs {cost:.2} passes on {on}, the least of the exact strategies (others: {})",
                 a.painter_triangle.reason,
