@@ -246,7 +246,9 @@ mod tests {
                 tiles += 1;
                 let warp = DepthWarp::new(0.1, 100.0);
                 let n = tile.len();
-                let mut frags: Vec<Vec<(f32, [f32; 3], [f32; 3])>> = vec![Vec::new(); n];
+                // Per pixel: each fragment's warped depth, colour, opacity.
+                type Frag = (f32, [f32; 3], [f32; 3]);
+                let mut frags: Vec<Vec<Frag>> = vec![Vec::new(); n];
                 opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
                     frags[i].push((warp.warp(f.depth), f.color, f.opacity))
                 });
