@@ -218,6 +218,7 @@ impl ScreenTri {
             (x[2] - x[0]) * ONE,
         ];
         let b = self.bias.map(i64::from);
+        let lanes = RowLanes::new(self, step, b);
         let mut row = self.edges_at(x0, y0);
         for py in y0..=y1 {
             let mut e = row;
@@ -225,22 +226,13 @@ impl ScreenTri {
                 row[k] += row_step[k];
             }
             // A row in runs of up to 64 pixels: first the mask of covered
-            // pixels, without a branch per pixel (a pixel is inside when
-            // each `e + bias` is non-negative, that is when their bitwise
-            // or is: the sign bit of the or is set when any sign bit is),
-            // then a call per covered pixel. (A test and branch per pixel
+            // pixels, without a branch per pixel (`RowLanes::mask`), then
+            // a call per covered pixel. (A test and branch per pixel
             // mispredicted at every edge of every row of small triangles.)
             let mut px = x0;
             loop {
                 let n = (x1 - px).min(63) + 1;
-                let mut t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]];
-                let mut mask = 0u64;
-                for i in 0..n {
-                    mask |= u64::from((t[0] | t[1] | t[2]) >= 0) << i;
-                    for k in 0..3 {
-                        t[k] += step[k];
-                    }
-                }
+                let mut mask = lanes.mask(e, n);
                 while mask != 0 {
                     let i = mask.trailing_zeros();
                     mask &= mask - 1;
@@ -294,6 +286,7 @@ impl ScreenTri {
             (x[2] - x[0]) * ONE,
         ];
         let b = self.bias.map(i64::from);
+        let lanes = RowLanes::new(self, step, b);
         let mut row = self.edges_at(x0, y0);
         for py in y0..=y1 {
             let mut e = row;
@@ -301,20 +294,11 @@ impl ScreenTri {
                 row[k] += row_step[k];
             }
             // The row in runs of up to 64 pixels, the mask of covered
-            // pixels without a branch per pixel (a pixel is inside when
-            // each `e + bias` is non-negative, that is when their bitwise
-            // or is: the sign bit of the or is set when any sign bit is).
+            // pixels without a branch per pixel (`RowLanes::mask`).
             let mut px = x0;
             loop {
                 let n = (x1 - px).min(SPAN as u32 - 1) + 1;
-                let mut t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]];
-                let mut mask = 0u64;
-                for i in 0..n {
-                    mask |= u64::from((t[0] | t[1] | t[2]) >= 0) << i;
-                    for k in 0..3 {
-                        t[k] += step[k];
-                    }
-                }
+                let mask = lanes.mask(e, n);
                 f(px, py, mask, e);
                 if x1 - px < SPAN as u32 {
                     break;
@@ -377,6 +361,120 @@ impl ScreenTri {
 /// The longest span [`ScreenTri::spans`] gives: one run of its masks.
 pub const SPAN: usize = 64;
 
+/// The largest extent, in fixed point, in x and in y of a triangle whose
+/// rows [`RowLanes`] tests in `i32` lanes: 2^14, 64 pixels.
+///
+/// Why `i32` is then exact: a lane tests a pixel centre `p` at most three
+/// pixels right of the rectangle's last column (the lanes go four at a
+/// time), so `|p.x - a.x| < 2^14 + 2^10` and `|p.y - a.y| < 2^14` for
+/// every vertex `a`, while `|b.x - a.x|` and `|b.y - a.y|` stay below
+/// 2^14. Each edge function `(p.x - a.x)(b.y - a.y) - (p.y - a.y)(b.x -
+/// a.x)` is then below `2^29 + 2^24` in magnitude, and with the bias of -1
+/// and the lanes' offsets (below `4 * 2^22`) still far from `2^31`: the
+/// `i32` values are the `i64` values, and so are their signs.
+pub const LANE_EXTENT: i64 = 1 << 14;
+
+/// How [`ScreenTri::raster`] and [`ScreenTri::spans`] find the covered
+/// pixels of a run of up to 64 pixels of a row: a pixel is inside when
+/// each `e + bias` is non-negative, that is when their bitwise or is (the
+/// sign bit of the or is set when any sign bit is).
+///
+/// For a triangle within [`LANE_EXTENT`] in x and y, on x86-64, four
+/// pixels at a time in SSE2 `i32` lanes (exact there, see
+/// [`LANE_EXTENT`]); otherwise, and on other targets, a pixel at a time in
+/// `i64`. On `spheres64.gltf`, whose triangles span a few pixels, the
+/// pixel-at-a-time loop was a third of the rasterizer's instructions.
+struct RowLanes {
+    /// Per-pixel steps of the edge functions.
+    step: [i64; 3],
+    /// The edges' biases (`0` or `-1`).
+    bias: [i64; 3],
+    /// The four-lane form, for a narrow triangle.
+    #[cfg(target_arch = "x86_64")]
+    narrow: Option<Narrow>,
+}
+
+/// [`RowLanes`]' SSE2 constants: per edge, the lanes' offsets `[0, s, 2s,
+/// 3s]` from the first pixel of four, and the step `4s` to the next four.
+#[cfg(target_arch = "x86_64")]
+struct Narrow {
+    offsets: [std::arch::x86_64::__m128i; 3],
+    step4: [std::arch::x86_64::__m128i; 3],
+}
+
+impl RowLanes {
+    /// For `tri`, whose edge functions step by `step` per pixel and have
+    /// biases `bias`.
+    #[inline(always)]
+    fn new(tri: &ScreenTri, step: [i64; 3], bias: [i64; 3]) -> RowLanes {
+        #[cfg(target_arch = "x86_64")]
+        let narrow = {
+            let extent = |v: [i32; 3]| {
+                let v = v.map(i64::from);
+                v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2])
+            };
+            (extent(tri.x) < LANE_EXTENT && extent(tri.y) < LANE_EXTENT).then(|| {
+                use std::arch::x86_64::*;
+                // Exact in i32: each step is below 2^22 (a difference of
+                // two coordinates within 2^14, times 2^8), four of them
+                // below 2^24.
+                let s = step.map(|s| s as i32);
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                unsafe {
+                    Narrow {
+                        offsets: s.map(|s| _mm_set_epi32(3 * s, 2 * s, s, 0)),
+                        step4: s.map(|s| _mm_set1_epi32(4 * s)),
+                    }
+                }
+            })
+        };
+        RowLanes {
+            step,
+            bias,
+            #[cfg(target_arch = "x86_64")]
+            narrow,
+        }
+    }
+
+    /// The mask of the covered pixels among `n` (1 to 64) from the one
+    /// whose edge values are `e`: bit `i` for pixel `i`.
+    #[inline(always)]
+    fn mask(&self, e: [i64; 3], n: u32) -> u64 {
+        let (b, step) = (self.bias, self.step);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(l) = &self.narrow {
+            use std::arch::x86_64::*;
+            // The `i32` values are exact (`LANE_EXTENT`).
+            let t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]].map(|t| t as i32);
+            let mut mask = 0u64;
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            unsafe {
+                let mut v: [__m128i; 3] =
+                    std::array::from_fn(|k| _mm_add_epi32(_mm_set1_epi32(t[k]), l.offsets[k]));
+                for g in 0..n.div_ceil(4) {
+                    let or = _mm_or_si128(_mm_or_si128(v[0], v[1]), v[2]);
+                    // Bit `i` set: lane `i`'s sign bit, outside.
+                    let outside = _mm_movemask_ps(_mm_castsi128_ps(or)) as u64;
+                    mask |= (!outside & 0xf) << (4 * g);
+                    for k in 0..3 {
+                        v[k] = _mm_add_epi32(v[k], l.step4[k]);
+                    }
+                }
+            }
+            return mask & (u64::MAX >> (64 - n));
+        }
+        let mut t = [e[0] + b[0], e[1] + b[1], e[2] + b[2]];
+        let mut mask = 0u64;
+        for i in 0..n {
+            mask |= u64::from((t[0] | t[1] | t[2]) >= 0) << i;
+            for k in 0..3 {
+                t[k] += step[k];
+            }
+        }
+        mask
+    }
+}
+
 /// Test support: xorshift64 numbers uniform in `[0, range)`, from `seed`.
 #[cfg(test)]
 pub(crate) fn uniform(seed: u64) -> impl FnMut(f32) -> f32 {
@@ -425,14 +523,17 @@ mod tests {
     /// the same pixels in the same order with the same edge values,
     /// triangles small and large, thin, clockwise
     /// and not, over rectangles narrower and wider than a run (64, 65 and
-    /// 200 columns, offset so that runs start mid-triangle).
+    /// 200 columns, offset so that runs start mid-triangle). The scales
+    /// put triangles either side of `LANE_EXTENT` (64 pixels: the `i32`
+    /// lanes below, `i64` above), and counts both.
     #[test]
     fn masked_runs_are_the_per_pixel_test() {
         let (w, h) = (230u32, 120u32);
         let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let mut cases = 0;
-        for _ in 0..300 {
-            let scale = [3.0, 40.0, 260.0][cases % 3];
+        let (mut narrow, mut wide) = (0, 0);
+        for _ in 0..600 {
+            let scale = [3.0, 40.0, 63.0, 66.0, 120.0, 260.0][cases % 6];
             let (cx, cy) = (next(w as f32), next(h as f32));
             let v: Vec<(i64, i64)> = (0..3)
                 .map(|_| {
@@ -448,6 +549,12 @@ mod tests {
                 continue;
             };
             cases += 1;
+            let extent = |v: [i32; 3]| v.iter().max().unwrap() - v.iter().min().unwrap();
+            if i64::from(extent(t.x).max(extent(t.y))) < LANE_EXTENT {
+                narrow += 1;
+            } else {
+                wide += 1;
+            }
             for (rx0, ry0, rx1, ry1) in [
                 (0, 0, w - 1, h - 1),
                 (37, 5, 100, 90),
@@ -482,7 +589,8 @@ mod tests {
                 );
             }
         }
-        assert!(cases > 200, "{cases} triangles");
+        assert!(cases > 400, "{cases} triangles");
+        assert!(narrow > 150 && wide > 150, "{narrow} narrow, {wide} wide");
     }
 
     /// `snap`'s rounding without a call is `round_ties_even`'s: every
