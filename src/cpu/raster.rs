@@ -456,8 +456,8 @@ impl RowLanes {
                     // Bit `i` set: lane `i`'s sign bit, outside.
                     let outside = _mm_movemask_ps(_mm_castsi128_ps(or)) as u64;
                     mask |= (!outside & 0xf) << (4 * g);
-                    for k in 0..3 {
-                        v[k] = _mm_add_epi32(v[k], l.step4[k]);
+                    for (v, &s) in v.iter_mut().zip(&l.step4) {
+                        *v = _mm_add_epi32(*v, s);
                     }
                 }
             }
