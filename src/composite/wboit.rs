@@ -357,11 +357,19 @@ impl WboitAccum {
     /// `dst + src` for the sums, `dst · (1 - src)` for the revealage).
     #[inline]
     pub fn add(&mut self, f: &Fragment, w: f32, p: Precision) {
-        let (c, a) = (Vec3::from(f.color), Vec3::from(f.opacity));
+        let a = Vec3::from(f.opacity);
+        self.add_parts(Vec3::from(f.color), a, Vec3::ONE - a, w, p);
+    }
+
+    /// [`add`](Self::add) of a fragment of colour `c` and opacity `a`,
+    /// given `keep = 1 - a` (the same value, worked out once by a caller
+    /// that adds many fragments of one colour and opacity).
+    #[inline(always)]
+    pub fn add_parts(&mut self, c: Vec3, a: Vec3, keep: Vec3, w: f32, p: Precision) {
         let (wc, wa) = (w * c, w * a);
         self.color = p.round3(self.color + wc);
         self.opacity = p.round3(self.opacity + wa);
-        self.revealage = p.round3(self.revealage * (Vec3::ONE - a));
+        self.revealage = p.round3(self.revealage * keep);
         self.weighted += u32::from(wa.max_element() > 0.0);
     }
 

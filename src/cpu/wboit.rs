@@ -30,6 +30,7 @@ use crate::composite::wboit::{
 use crate::shading::lanes::LANES;
 use crate::shading::simd::{Isa, Lanes};
 use crate::strategy::{Demand, Strategy, WboitWeight};
+use glam::Vec3;
 
 /// Accumulates and resolves one tile.
 pub fn wboit_tile(
@@ -48,11 +49,23 @@ pub fn wboit_tile(
     let mut acc = vec![WboitAccum::CLEAR; n];
     let mut fragments = 0u64;
     // A copy of the loop per precision, so that each rounds without a
-    // branch per value.
+    // branch per value; a batch of one colour and opacity works out `1 -
+    // a` once (`WboitAccum::add_parts`, what `add` computes per fragment).
     #[inline(always)]
     fn add_all(acc: &mut [WboitAccum], b: &Batch, w: &Lanes, p: Precision) {
-        for (j, (&(i, _), &w)) in b.held.iter().zip(w).enumerate() {
-            acc[i].add(&b.fragment(j), w, p);
+        match b.shaded {
+            Shaded::Constant { color, opacity, .. } => {
+                let (c, a) = (Vec3::from(color), Vec3::from(opacity));
+                let keep = Vec3::ONE - a;
+                for (&(i, _), &w) in b.held.iter().zip(w) {
+                    acc[i].add_parts(c, a, keep, w, p);
+                }
+            }
+            Shaded::Each(frags) => {
+                for ((&(i, _), &w), f) in b.held.iter().zip(w).zip(frags) {
+                    acc[i].add(f, w, p);
+                }
+            }
         }
     }
     let mut alpha = [0f32; LANES];
