@@ -179,7 +179,7 @@ fn store(px: &mut [f32], m: &Moments, used: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpu::peel::tests::each_tile;
+    use crate::cpu::peel::tests::{each_tile, each_tile_with_alpha};
 
     /// Pass 2 over the kept fragments is a second raster pass bit for bit:
     /// every tile of four presets (lit spheres, 40 full-screen layers, the
@@ -234,12 +234,19 @@ mod tests {
     /// fragments in the same raster order, so the values agree bit for
     /// bit. Neighbouring pixels hold different moments here (lit spheres'
     /// edges, smoke's particles), so a pass that read another pixel's row
-    /// would differ.
+    /// would differ. And 200 coincident layers of opacity 0.99 underflow
+    /// every pixel's weighted opacity (`sum(T a)` is 0 where the coverage
+    /// is not), so the count of such pixels is checked where it is not 0.
     #[test]
     fn each_pixel_is_resolved_from_its_own_moments() {
-        let (mut tiles, mut differ) = (0, 0);
-        for preset in ["spheres:count=8", "smoke:particles=100", "shading"] {
-            each_tile(preset, 96, 64, |prep, tile, list, opaque, params| {
+        let (mut tiles, mut differ, mut underflowed) = (0, 0, 0);
+        for (preset, alpha, (w, h)) in [
+            ("spheres:count=8", None, (96, 64)),
+            ("smoke:particles=100", None, (96, 64)),
+            ("shading", None, (96, 64)),
+            ("coplanar:layers=200", Some(0.99), (40, 8)),
+        ] {
+            each_tile_with_alpha(preset, alpha, w, h, |prep, tile, list, opaque, params| {
                 if list.is_empty() {
                     return;
                 }
@@ -280,6 +287,7 @@ mod tests {
                         );
                     }
                     let total: usize = frags.iter().map(Vec::len).sum();
+                    underflowed += underflow;
                     assert_eq!(
                         (out.fragments, out.guarded_pixels, out.underflow_pixels),
                         (total as u64, guarded, underflow),
@@ -290,5 +298,6 @@ mod tests {
             });
         }
         assert!(tiles >= 6 && differ > 1_000, "{tiles} {differ}");
+        assert!(underflowed >= 320, "{underflowed} pixels underflowed");
     }
 }

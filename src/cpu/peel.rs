@@ -537,10 +537,22 @@ pub(crate) mod tests {
         preset: &str,
         w: u32,
         h: u32,
+        f: impl FnMut(&Prepared, &Tile, &[u32], &OpaqueTile, ShadeParams),
+    ) {
+        each_tile_with_alpha(preset, None, w, h, f)
+    }
+
+    /// [`each_tile`] of `preset` with every material's alpha forced to
+    /// `alpha` where it is given (`scene::load_with_alpha`).
+    pub(crate) fn each_tile_with_alpha(
+        preset: &str,
+        alpha: Option<f32>,
+        w: u32,
+        h: u32,
         mut f: impl FnMut(&Prepared, &Tile, &[u32], &OpaqueTile, ShadeParams),
     ) {
         use crate::cpu::{opaque::opaque_tile, tiles};
-        let scene = crate::scene::presets::build(preset).unwrap();
+        let scene = crate::scene::load_with_alpha(preset, alpha).unwrap();
         let prep = Prepared::new(&scene, w, h, None);
         let params = ShadeParams {
             opacity: crate::OpacityModel::Exact,
