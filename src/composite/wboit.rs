@@ -376,6 +376,30 @@ impl WboitAccum {
     /// The final pixel over `base` (premultiplied RGBA), and what went
     /// wrong on the way (precision `p` decides where saturation starts).
     pub fn resolve(&self, base: [f32; 4], p: Precision) -> Resolved {
+        if *self == WboitAccum::CLEAR {
+            // What the rest gives a pixel nothing reached (equal under
+            // `==`, so a zero of either sign): no colour, revealage 1,
+            // no flag. A shortcut: pixels of the background are most of
+            // many frames, and this is a tenth of the work below.
+            return Resolved {
+                pixel: finish(
+                    Accum {
+                        color: Vec3::ZERO,
+                        transmittance: Vec3::ONE,
+                    },
+                    base,
+                ),
+                saturated: false,
+                underflow: false,
+                guarded: false,
+            };
+        }
+        self.resolve_full(base, p)
+    }
+
+    /// [`resolve`](Self::resolve) without its shortcut for a pixel
+    /// nothing reached.
+    fn resolve_full(&self, base: [f32; 4], p: Precision) -> Resolved {
         let limit = match p {
             Precision::F32 => f32::INFINITY,
             Precision::F16 => HALF_MAX,
@@ -616,6 +640,66 @@ mod tests {
             }
             assert!(!r.saturated && !r.underflow && !r.guarded);
         }
+    }
+
+    /// The shortcut for a pixel nothing reached gives what the full
+    /// resolve gives, bit for bit and flag for flag: for the clear
+    /// accumulator and ones equal to it under `==` (negative zeros), over
+    /// bases with negative zeros, NaN and infinities; and accumulators
+    /// one step away from clear take the full path.
+    #[test]
+    fn the_shortcut_for_untouched_pixels_is_the_full_resolve() {
+        let z = -0.0f32;
+        let near = [
+            WboitAccum::CLEAR,
+            WboitAccum {
+                color: Vec3::new(z, 0.0, z),
+                opacity: Vec3::new(0.0, z, z),
+                ..WboitAccum::CLEAR
+            },
+            WboitAccum {
+                color: Vec3::new(f32::from_bits(1), 0.0, 0.0),
+                ..WboitAccum::CLEAR
+            },
+            WboitAccum {
+                revealage: Vec3::new(1.0, 1.0f32.next_down(), 1.0),
+                ..WboitAccum::CLEAR
+            },
+            WboitAccum {
+                weighted: 1,
+                ..WboitAccum::CLEAR
+            },
+        ];
+        let bases = [
+            [0.25, 0.5, 0.75, 1.0],
+            [z, z, z, z],
+            [f32::NAN, 0.0, f32::INFINITY, 0.5],
+            [-1.0, f32::NEG_INFINITY, 3.0, f32::NAN],
+        ];
+        let bits = |r: Resolved| {
+            (
+                r.pixel.map(f32::to_bits),
+                r.saturated,
+                r.underflow,
+                r.guarded,
+            )
+        };
+        for a in &near {
+            for base in bases {
+                for p in [Precision::F32, Precision::F16] {
+                    assert_eq!(
+                        bits(a.resolve(base, p)),
+                        bits(a.resolve_full(base, p)),
+                        "{a:?} over {base:?}"
+                    );
+                }
+            }
+        }
+        // The last three are not clear: they differ from the base or in a flag.
+        let base = [0.25, 0.5, 0.75, 1.0];
+        assert!(near[2].resolve(base, Precision::F32).guarded);
+        assert_ne!(near[3].resolve(base, Precision::F32).pixel, base);
+        assert!(near[4].resolve(base, Precision::F32).underflow);
     }
 
     #[test]
