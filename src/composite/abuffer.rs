@@ -22,6 +22,7 @@ pub fn resolve(keys: &mut [u64], shade: impl FnMut(u64) -> Fragment) -> Accum {
 
 /// [`resolve`] of keys already in ascending order (the CPU A-buffer sorts
 /// a tile's pixels in a pass of its own, to time it).
+#[inline]
 pub fn resolve_sorted(keys: &[u64], mut shade: impl FnMut(u64) -> Fragment) -> Accum {
     debug_assert!(keys.windows(2).all(|w| w[0] <= w[1]), "keys not sorted");
     let mut acc = Accum::CLEAR;

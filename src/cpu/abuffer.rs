@@ -253,18 +253,24 @@ fn resolve_tile(
     let mut pixels = Vec::with_capacity(n);
     for i in 0..n {
         let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
-        let acc = if any_varying {
-            resolve_sorted(&keys[start..end], |k| shaded[low(k)])
+        // `finish` in each arm: where the arms met, the accumulator was
+        // spilled by pieces and read back whole, a store-forwarding stall
+        // per pixel (`perf`: a tenth of the tile's time on lit `spheres`).
+        let base = opaque.base[i];
+        pixels.push(if any_varying {
+            finish(resolve_sorted(&keys[start..end], |k| shaded[low(k)]), base)
         } else {
-            resolve_sorted(&keys[start..end], |k| {
-                let c = constant[low(k)].expect("every triangle of the tile is constant");
-                Fragment {
-                    depth: f32::from_bits((k >> 32) as u32),
-                    ..c
-                }
-            })
-        };
-        pixels.push(finish(acc, opaque.base[i]));
+            finish(
+                resolve_sorted(&keys[start..end], |k| {
+                    let c = constant[low(k)].expect("every triangle of the tile is constant");
+                    Fragment {
+                        depth: f32::from_bits((k >> 32) as u32),
+                        ..c
+                    }
+                }),
+                base,
+            )
+        });
     }
     stages.composite_ms = ms(t);
     Ok(TileOut {
