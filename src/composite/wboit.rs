@@ -382,13 +382,7 @@ impl WboitAccum {
             // no flag. A shortcut: pixels of the background are most of
             // many frames, and this is a tenth of the work below.
             return Resolved {
-                pixel: finish(
-                    Accum {
-                        color: Vec3::ZERO,
-                        transmittance: Vec3::ONE,
-                    },
-                    base,
-                ),
+                pixel: finish(Accum::CLEAR, base),
                 saturated: false,
                 underflow: false,
                 guarded: false,
