@@ -236,10 +236,12 @@ mod tests {
     /// edges, smoke's particles), so a pass that read another pixel's row
     /// would differ. And 200 coincident layers of opacity 0.99 underflow
     /// every pixel's weighted opacity (`sum(T a)` is 0 where the coverage
-    /// is not), so the count of such pixels is checked where it is not 0.
+    /// is not), so the count of such pixels is checked where it is not 0;
+    /// the guarded pixels are counted from `transmittance`'s flag, not
+    /// from the sums under test.
     #[test]
     fn each_pixel_is_resolved_from_its_own_moments() {
-        let (mut tiles, mut differ, mut underflowed) = (0, 0, 0);
+        let (mut tiles, mut differ, mut underflowed, mut guards) = (0, 0, 0, 0);
         for (preset, alpha, (w, h)) in [
             ("spheres:count=8", None, (96, 64)),
             ("smoke:particles=100", None, (96, 64)),
@@ -271,12 +273,17 @@ mod tests {
                             add_moments(&mut m, &moment_terms(set, z, a));
                         }
                         let mut w = Weighted::default();
+                        // Counted here, not read back from `w.guarded`,
+                        // so that a wrong sum in `add_weighted` (which
+                        // this reference shares) still shows.
+                        let mut any_guard = false;
                         for &(z, c, a) in px {
                             let (t, g) = transmittance(set, &m, z);
+                            any_guard |= g;
                             add_weighted(&mut w, &weighted_terms(t, c, a, g));
                         }
                         let (want, under) = resolve(m.b0, &w, opaque.base[i]);
-                        guarded += u64::from(w.guarded > 0.0);
+                        guarded += u64::from(any_guard);
                         underflow += u64::from(under);
                         assert_eq!(
                             out.pixels[i].map(f32::to_bits),
@@ -288,6 +295,7 @@ mod tests {
                     }
                     let total: usize = frags.iter().map(Vec::len).sum();
                     underflowed += underflow;
+                    guards += guarded;
                     assert_eq!(
                         (out.fragments, out.guarded_pixels, out.underflow_pixels),
                         (total as u64, guarded, underflow),
@@ -299,5 +307,9 @@ mod tests {
         }
         assert!(tiles >= 6 && differ > 1_000, "{tiles} {differ}");
         assert!(underflowed >= 320, "{underflowed} pixels underflowed");
+        // Power8's pivots fail in f32 on a few pixels of `smoke` and
+        // `shading` (16 pixels when written: 3 and 13), so the guard count
+        // is checked where it is not 0.
+        assert!(guards >= 1, "{guards} pixels guarded");
     }
 }
