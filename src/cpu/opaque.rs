@@ -11,6 +11,7 @@ use super::tiles::Tile;
 use crate::fragment::{sort_key, Fragment};
 use crate::shading::alpha_test;
 use crate::shading::lanes::LANES;
+use crate::shading::simd::Lanes;
 
 /// Up to [`LANES`] fragments of one screen triangle in front of the
 /// opaque surface, in raster order
@@ -18,8 +19,10 @@ use crate::shading::lanes::LANES;
 pub struct Batch<'a> {
     /// Each fragment's pixel (its index in the tile) and sort key.
     pub held: &'a [(usize, u64)],
-    /// Each fragment's depth.
-    pub depths: &'a [f32],
+    /// Each fragment's depth, in the lanes of the fragments (those past
+    /// `held.len()` hold what an earlier batch left: a full set of lanes,
+    /// so that a consumer over lanes copies nothing, `cpu/wboit.rs`).
+    pub depths: &'a Lanes,
     /// Their colours and opacities.
     pub shaded: Shaded<'a>,
 }
@@ -104,7 +107,7 @@ fn batch<'a>(
     constant: Constant,
     at: &[(u32, u32)],
     held: &'a [(usize, u64)],
-    depths: &'a [f32],
+    depths: &'a Lanes,
     out: &'a mut [Fragment; LANES],
 ) -> Batch<'a> {
     let shaded = match constant {
@@ -217,9 +220,10 @@ impl OpaqueTile {
                         return;
                     }
                     if let (true, Some((color, opacity))) = (S::EACH, constant) {
+                        depths[0] = depth;
                         sink.batch(&Batch {
                             held: &[(i, k)],
-                            depths: &[depth],
+                            depths: &depths,
                             shaded: Shaded::Constant {
                                 color,
                                 opacity,
@@ -247,7 +251,7 @@ impl OpaqueTile {
                     constant,
                     &at[..n],
                     &held[..n],
-                    &depths[..n],
+                    &depths,
                     &mut out,
                 ));
             }

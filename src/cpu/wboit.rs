@@ -69,7 +69,6 @@ pub fn wboit_tile(
         }
     }
     let mut alpha = [0f32; LANES];
-    let mut depths = [0f32; LANES];
     opaque.for_each_batch_shaded_in_front(prep, tile, list, params, |b| {
         match b.shaded {
             Shaded::Constant { opacity, .. } => {
@@ -81,8 +80,10 @@ pub fn wboit_tile(
                 }
             }
         }
-        depths[..b.depths.len()].copy_from_slice(b.depths);
-        let w = fragment_weights(isa, weight, &depths, &alpha, cam.znear, cam.zfar);
+        // All lanes, those past the batch's fragments too (their weights
+        // are not used): a copy of the batch's part was a `memmove` call
+        // per batch, 2% of a 1024x1024 frame of `spheres64.gltf`.
+        let w = fragment_weights(isa, weight, b.depths, &alpha, cam.znear, cam.zfar);
         match precision {
             Precision::F32 => add_all(&mut acc, b, &w, Precision::F32),
             Precision::F16 => add_all(&mut acc, b, &w, Precision::F16),
