@@ -236,12 +236,13 @@ mod tests {
     /// edges, smoke's particles), so a pass that read another pixel's row
     /// would differ. And 200 coincident layers of opacity 0.99 underflow
     /// every pixel's weighted opacity (`sum(T a)` is 0 where the coverage
-    /// is not), so the count of such pixels is checked where it is not 0;
+    /// is not): every covered pixel there underflows, and no pixel of the
+    /// other scenes, empty ones included;
     /// the guarded pixels are counted from `transmittance`'s flag, not
     /// from the sums under test.
     #[test]
     fn each_pixel_is_resolved_from_its_own_moments() {
-        let (mut tiles, mut differ, mut underflowed, mut guards) = (0, 0, 0, 0);
+        let (mut tiles, mut differ, mut underflowed, mut guards, mut empty) = (0, 0, 0, 0, 0);
         for (preset, alpha, (w, h)) in [
             ("spheres:count=8", None, (96, 64)),
             ("smoke:particles=100", None, (96, 64)),
@@ -264,6 +265,7 @@ mod tests {
                 // Not vacuous: some pixel's moments differ from the next
                 // pixel's.
                 differ += frags.windows(2).filter(|w| w[0] != w[1]).count();
+                empty += frags.iter().filter(|px| px.is_empty()).count();
                 for set in MomentSet::ALL {
                     let out = mboit_tile(prep, tile, list, opaque, params, set, warp);
                     let (mut guarded, mut underflow) = (0u64, 0u64);
@@ -294,6 +296,13 @@ mod tests {
                         );
                     }
                     let total: usize = frags.iter().map(Vec::len).sum();
+                    // Which pixels underflow, known without `resolve`:
+                    // every covered pixel of the 200 layers, and none of
+                    // the other scenes (at most a few layers, and the
+                    // empty pixels have no coverage).
+                    let covered = frags.iter().filter(|px| !px.is_empty()).count() as u64;
+                    let expected = if alpha.is_some() { covered } else { 0 };
+                    assert_eq!(underflow, expected, "{preset} {set:?} tile {}", tile.index);
                     underflowed += underflow;
                     guards += guarded;
                     assert_eq!(
@@ -307,6 +316,10 @@ mod tests {
         }
         assert!(tiles >= 6 && differ > 1_000, "{tiles} {differ}");
         assert!(underflowed >= 320, "{underflowed} pixels underflowed");
+        assert!(
+            empty > 1_000,
+            "{empty} empty pixels in tiles with fragments"
+        );
         // Power8's pivots fail in f32 on a few pixels of `smoke` and
         // `shading` (16 pixels when written: 3 and 13), so the guard count
         // is checked where it is not 0.
