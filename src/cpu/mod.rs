@@ -217,8 +217,14 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     // of only the bands in hand are held apart from the frame (a first
     // frame faulted in every tile's pixels before, 16 MB at 1024x1024).
     let tiles_start = Instant::now();
-    let mut frame = Frame::filled(w, h, [0.0; 4]);
-    memory::advise_huge_pages_init(&mut frame.pixels);
+    // The frame's pixels are written once each, by the band copies below,
+    // into memory neither zeroed nor touched before: huge pages are advised
+    // before the first write (a zeroed `vec!` was cleared by `calloc`, or
+    // faulted in 4 KiB at a time where the heap had been trimmed, then
+    // written again by the copies).
+    let n = w as usize * h as usize;
+    let mut pixels: Vec<[f32; 4]> = Vec::with_capacity(n);
+    memory::advise_huge_pages(pixels.spare_capacity_mut());
     let run_tile = |t: &Tile| -> Result<(TileOut, u64, f64, f64)> {
         let opaque_start = Instant::now();
         let o = opaque::opaque_tile(&prep, t, &opaque_lists[t.index], params, opts.background);
@@ -261,14 +267,23 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     let outs: Vec<(TileOut, u64, f64, f64)> = if tx == 0 {
         Vec::new()
     } else {
-        let bands = frame
-            .pixels
-            .par_chunks_mut(w as usize * TILE as usize)
+        let band_len = w as usize * TILE as usize;
+        assert_eq!(
+            n.div_ceil(band_len) * tx,
+            tiles.len(),
+            "a row of tiles per band"
+        );
+        let bands = pixels.spare_capacity_mut()[..n]
+            .par_chunks_mut(band_len)
             .zip(tiles.par_chunks(tx))
             .map(|(band, row)| -> Result<Vec<(TileOut, u64, f64, f64)>> {
                 let mut outs: Vec<_> = row.par_iter().map(run_tile).collect::<Result<_>>()?;
+                assert!(
+                    band_is_covered(row, w, band.len()),
+                    "the tiles of a band cover its pixels once"
+                );
                 for (t, (out, ..)) in row.iter().zip(&mut outs) {
-                    copy_tile_rows(t, w, &out.pixels, band);
+                    write_tile_rows(t, w, &out.pixels, band);
                     out.pixels = Vec::new();
                 }
                 Ok(outs)
@@ -276,6 +291,17 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
             .collect::<Result<Vec<_>>>()?;
         bands.into_iter().flatten().collect()
     };
+    // SAFETY: the first `n` slots of the spare capacity were split into
+    // bands of `w * TILE` pixels (the last one shorter), zipped with the
+    // rows of `tiles::grid` (as many, asserted), and every band ran to its end (an error
+    // returned above, before this line, with the vector still empty):
+    // `band_is_covered` checked that its row's tiles lie side by side from
+    // x = 0 to `w - 1` over all of its pixel rows, and `write_tile_rows`
+    // wrote every pixel of each tile. So each of the `n` pixels was
+    // written. (`tx == 0` only where `w == 0`, so `n == 0`.)
+    unsafe { pixels.set_len(n) };
+    let mut frame = Frame::filled(0, 0, [0.0; 4]);
+    (frame.width, frame.height, frame.pixels) = (w, h, pixels);
     stages.tiles_ms = ms(tiles_start);
     let gather_start = Instant::now();
     let mut stats = RenderStats::default();
@@ -314,6 +340,43 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     stages.gather_ms = ms(gather_start);
     frame.timing.stages = Some(stages);
     Ok(frame)
+}
+
+/// Whether the tiles of `row` lie side by side from x = 0 to `w - 1` and
+/// span the same rows, `band_len / w` of them: then every pixel of the band
+/// is in exactly one of them.
+fn band_is_covered(row: &[Tile], w: u32, band_len: usize) -> bool {
+    let Some(first) = row.first() else {
+        return band_len == 0;
+    };
+    let rows = (first.y1 - first.y0 + 1) as usize;
+    let mut next_x = 0;
+    for t in row {
+        if t.x0 != next_x || t.x1 < t.x0 || (t.y0, t.y1) != (first.y0, first.y1) {
+            return false;
+        }
+        next_x = t.x1 + 1;
+    }
+    next_x == w && rows * w as usize == band_len
+}
+
+/// Writes tile `t`'s row-major `values` (`t.len()` of them) into `band`,
+/// the frame rows (of width `w`) from the tile's first row on: every pixel
+/// of the tile.
+fn write_tile_rows(
+    t: &Tile,
+    w: u32,
+    values: &[[f32; 4]],
+    band: &mut [std::mem::MaybeUninit<[f32; 4]>],
+) {
+    assert_eq!(values.len(), t.len(), "a tile's pixels");
+    let tw = t.width() as usize;
+    for (r, row) in values.chunks_exact(tw).enumerate() {
+        let start = r * w as usize + t.x0 as usize;
+        for (d, &v) in band[start..start + tw].iter_mut().zip(row) {
+            d.write(v);
+        }
+    }
 }
 
 /// Copies tile `t`'s row-major `values` into `band`, the frame rows (of
@@ -366,6 +429,58 @@ fn zbuffer_tile(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The frame's pixels are written only through the band copies, so the
+    /// check that a band's tiles cover it must hold for the grid at every
+    /// shape (sizes below, at and past a tile, one pixel wide or high) and
+    /// fail for a row with a gap, an overlap or a missing tile.
+    #[test]
+    fn a_band_is_covered_by_its_row_of_tiles() {
+        for (w, h) in [
+            (1, 1),
+            (1, 97),
+            (97, 1),
+            (31, 33),
+            (32, 32),
+            (64, 65),
+            (301, 173),
+        ] {
+            let (tx, tiles) = tiles::grid(w, h);
+            let band_len = w as usize * TILE as usize;
+            let n = w as usize * h as usize;
+            let rows: Vec<_> = tiles.chunks(tx as usize).collect();
+            assert_eq!(rows.len(), n.div_ceil(band_len), "{w}x{h}");
+            for (b, row) in rows.iter().enumerate() {
+                let len = band_len.min(n - b * band_len);
+                assert!(band_is_covered(row, w, len), "{w}x{h} band {b}");
+                assert!(
+                    !band_is_covered(row, w, len + w as usize),
+                    "{w}x{h} band {b}"
+                );
+                if row.len() > 1 {
+                    assert!(
+                        !band_is_covered(&row[1..], w, len),
+                        "{w}x{h}: first tile missing"
+                    );
+                    assert!(
+                        !band_is_covered(&row[..row.len() - 1], w, len),
+                        "{w}x{h}: last missing"
+                    );
+                    let mut gap = row.to_vec();
+                    gap[1].x0 += 1;
+                    assert!(!band_is_covered(&gap, w, len), "{w}x{h}: a gap");
+                    let mut overlap = row.to_vec();
+                    overlap[1].x0 -= 1;
+                    assert!(!band_is_covered(&overlap, w, len), "{w}x{h}: an overlap");
+                    let mut short = row.to_vec();
+                    short[1].y1 -= u32::from(short[1].y1 > short[1].y0);
+                    if short[1].y1 != row[1].y1 {
+                        assert!(!band_is_covered(&short, w, len), "{w}x{h}: a short tile");
+                    }
+                }
+            }
+        }
+    }
 
     /// One pool per requested worker count, built once and shared: a
     /// renderer asking for 1 or 3 workers gets that many, whatever pools
