@@ -387,15 +387,20 @@ fn root_weight(depth_parameter: f32, root_parameter: f32) -> f32 {
 
 const N: usize = 5;
 
+/// The bias vector of order-k power moments (its 2k moments).
+fn bias_vector(k: usize) -> &'static [f32] {
+    match k {
+        2 => &BIAS_VECTOR_4,
+        3 => &BIAS_VECTOR_6,
+        _ => &BIAS_VECTOR_8,
+    }
+}
+
 /// Order-k power-moment reconstruction (k + 1 points of support): `None`
 /// where a pivot is not positive or the result is not finite.
 fn power_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool)> {
     let n = k + 1;
-    let bv: &[f32] = match k {
-        2 => &BIAS_VECTOR_4,
-        3 => &BIAS_VECTOR_6,
-        _ => &BIAS_VECTOR_8,
-    };
+    let bv = bias_vector(k);
     let alpha = bias(false, k);
     // b[0] = 1, b[i] the biased normalised moments (mix(b, bias_vector, alpha)).
     let mut b = [0.0f32; 2 * N - 1];
@@ -889,6 +894,75 @@ mod tests {
                 assert!(degraded, "{top:?} at {z}: the fallback is flagged");
                 assert_eq!(a, want, "{top:?} at {z}");
                 assert!(!absorbance_fraction(top, &good, z).1, "{top:?} at {z}");
+            }
+        }
+    }
+
+    /// Each order's bias vector has that order's 2k moments, and is the
+    /// moment vector of a distribution on more than k points (what makes
+    /// the biased Hankel matrix positive definite): every pivot of the LDL
+    /// of `H[i][j] = (1, bv)[i + j]`, in f64, is positive.
+    #[test]
+    fn each_order_has_its_own_bias_vector() {
+        for k in 2..=4 {
+            let bv = bias_vector(k);
+            assert_eq!(bv.len(), 2 * k, "order {k}");
+            let b: Vec<f64> = std::iter::once(1.0)
+                .chain(bv.iter().map(|&v| f64::from(v)))
+                .collect();
+            let n = k + 1;
+            let mut l = vec![vec![0.0f64; n]; n];
+            let mut d = vec![0.0f64; n];
+            for j in 0..n {
+                d[j] = b[2 * j] - (0..j).map(|q| l[j][q] * l[j][q] * d[q]).sum::<f64>();
+                assert!(d[j] > 0.0, "order {k}: pivot {j} is {}", d[j]);
+                for i in j + 1..n {
+                    let s = b[i + j] - (0..j).map(|q| l[i][q] * l[j][q] * d[q]).sum::<f64>();
+                    l[i][j] = s / d[j];
+                }
+            }
+        }
+    }
+
+    /// A root's weight: 1 where its circle parameter is below the
+    /// fragment's (strictly: a root at the fragment's own point is not in
+    /// front of it, the reference's `<`), plus a ramp from 0 where the
+    /// wrapping zone begins (`circle_parameter` at angle `-angle`, about
+    /// 6.64) to 1 at its end (7). The ramp's ends and middle are computed
+    /// here from the angle, not from the ramp's constants (which carry 5
+    /// to 6 digits, `wrapping_zone_constants_follow_from_the_angle`), so
+    /// they hold to 1e-3.
+    #[test]
+    fn a_root_weight_ramps_across_the_wrapping_zone() {
+        let t = WRAPPING_ZONE_ANGLE;
+        let begin = circle_parameter(C::new((-t).cos(), (-t).sin()));
+        assert!((6.5..7.0).contains(&begin), "{begin}");
+        let mid = 0.5 * (begin + 7.0);
+        for (depth, binary) in [(-2.0, 0.0), (8.0, 1.0)] {
+            assert_eq!(root_weight(depth, begin - 0.1), binary);
+            assert_eq!(root_weight(depth, 3.0), binary);
+            for (root, ramp) in [(begin, 0.0), (mid, 0.5), (7.0, 1.0)] {
+                let w = root_weight(depth, root);
+                assert!((w - binary - ramp).abs() < 1e-3, "{depth} {root}: {w}");
+            }
+        }
+        assert_eq!(root_weight(0.5, 0.5), 0.0);
+        assert_eq!(root_weight(0.5, 0.4), 1.0);
+    }
+
+    /// A fragment at the near plane (warped depth -1: phase 0, the point
+    /// (1, 0) of the circle, where the circle parameter starts) has nothing
+    /// in front of it, whatever lies behind: transmittance 1 within the
+    /// sets' bias and f32 (2e-3, as in the test above).
+    #[test]
+    fn a_fragment_at_the_near_plane_has_nothing_in_front() {
+        assert_eq!(circle_parameter(C::new(1.0, 0.0)), -1.0);
+        for set in MomentSet::ALL {
+            let m = frags(set, &[(0.0, 0.5), (0.5, 0.5)]);
+            let (t, guarded) = transmittance(set, &m, -1.0);
+            assert!(!guarded, "{set:?}");
+            for c in t {
+                assert!((c - 1.0).abs() < 2e-3, "{set:?}: {t:?}");
             }
         }
     }
