@@ -271,7 +271,44 @@ pub fn add_moments(acc: &mut Moments, t: &Moments) {
 /// The reconstructed fraction `A` of the pixel's absorbance in front of
 /// warped depth `z`, and whether a guard fired (design rule 2).
 pub fn absorbance_fraction(set: MomentSet, mom: &Moments, z: f32) -> (f32, bool) {
-    let b0 = (mom.b0[0] + mom.b0[1] + mom.b0[2]) / 3.0;
+    absorbance_fraction_at(set, &Reconstruction::new(set, mom), mom, z)
+}
+
+/// What a pixel's reconstruction needs from its moments alone, worked out
+/// once for all of the pixel's fragments (`cpu/mboit.rs`): the mean
+/// absorbance and, at the set's order, the biased normalised moments and
+/// the LDL factors of their Hankel (power) or Toeplitz (trigonometric)
+/// matrix. The reconstruction at a depth then solves with them; the values
+/// are those of [`absorbance_fraction`] bit for bit (the same operations
+/// on the same values: it is built on this).
+pub struct Reconstruction {
+    /// `mean(b0)`.
+    b0: f32,
+    /// The factors at the set's order (`None`: a pivot was not positive,
+    /// or `b0` is below [`MIN_B0`]).
+    top: Option<Factor>,
+}
+
+impl Reconstruction {
+    /// The reconstruction of moments `mom` of set `set`.
+    pub fn new(set: MomentSet, mom: &Moments) -> Reconstruction {
+        let b0 = (mom.b0[0] + mom.b0[1] + mom.b0[2]) / 3.0;
+        let top = (b0 >= MIN_B0)
+            .then(|| factor(is_trig(set), order(set), mom, b0))
+            .flatten();
+        Reconstruction { b0, top }
+    }
+}
+
+/// [`absorbance_fraction`] from the pixel's [`Reconstruction`] (of the
+/// same `set` and `mom`).
+pub fn absorbance_fraction_at(
+    set: MomentSet,
+    rec: &Reconstruction,
+    mom: &Moments,
+    z: f32,
+) -> (f32, bool) {
+    let b0 = rec.b0;
     if !(b0 >= MIN_B0) {
         return (0.0, false);
     }
@@ -279,10 +316,12 @@ pub fn absorbance_fraction(set: MomentSet, mom: &Moments, z: f32) -> (f32, bool)
     let top = order(set);
     let mut k = top;
     while k >= 2 {
-        let a = if trig {
-            trig_fraction(k, mom, b0, z)
+        // The orders below the top are factored where they are needed
+        // (only where the top's pivots or result fail: rare).
+        let a = if k == top {
+            rec.top.as_ref().and_then(|f| solve(k, f, z))
         } else {
-            power_fraction(k, mom, b0, z)
+            factor(trig, k, mom, b0).and_then(|f| solve(k, &f, z))
         };
         if let Some((a, degraded)) = a {
             return (a, degraded || k != top);
@@ -297,7 +336,18 @@ pub fn absorbance_fraction(set: MomentSet, mom: &Moments, z: f32) -> (f32, bool)
 /// guard fired.
 #[inline]
 pub fn transmittance(set: MomentSet, mom: &Moments, z: f32) -> ([f32; 3], bool) {
-    let (a, guarded) = absorbance_fraction(set, mom, z);
+    transmittance_at(set, &Reconstruction::new(set, mom), mom, z)
+}
+
+/// [`transmittance`] from the pixel's [`Reconstruction`].
+#[inline]
+pub fn transmittance_at(
+    set: MomentSet,
+    rec: &Reconstruction,
+    mom: &Moments,
+    z: f32,
+) -> ([f32; 3], bool) {
+    let (a, guarded) = absorbance_fraction_at(set, rec, mom, z);
     (mom.b0.map(|b| (-b * a).exp().clamp(0.0, 1.0)), guarded)
 }
 
@@ -396,9 +446,52 @@ fn bias_vector(k: usize) -> &'static [f32] {
     }
 }
 
-/// Order-k power-moment reconstruction (k + 1 points of support): `None`
-/// where a pivot is not positive or the result is not finite.
-fn power_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool)> {
+/// The factors of an order-k reconstruction ([`Reconstruction`]).
+enum Factor {
+    /// Power moments.
+    Power(PowerFactor),
+    /// Trigonometric moments.
+    Trig(TrigFactor),
+}
+
+/// `b[0] = 1` and the biased normalised power moments, and the LDL^T
+/// factors of their Hankel matrix `H[i][j] = b[i + j]`.
+struct PowerFactor {
+    b: [f32; 2 * N - 1],
+    l: [[f32; N]; N],
+    d: [f32; N],
+}
+
+/// `b[0] = 1` and the biased normalised trigonometric moments, and the
+/// LDL^H factors of their Toeplitz matrix.
+struct TrigFactor {
+    b: [C; N],
+    l: [[C; N]; N],
+    d: [f32; N],
+}
+
+/// The order-k factors of moments `mom` of mean absorbance `b0`: `None`
+/// where a pivot is not positive.
+fn factor(trig: bool, k: usize, mom: &Moments, b0: f32) -> Option<Factor> {
+    if trig {
+        trig_factor(k, mom, b0).map(Factor::Trig)
+    } else {
+        power_factor(k, mom, b0).map(Factor::Power)
+    }
+}
+
+/// The order-k reconstruction at warped depth `z` from its factors:
+/// `None` where the result is not finite.
+fn solve(k: usize, f: &Factor, z: f32) -> Option<(f32, bool)> {
+    match f {
+        Factor::Power(f) => power_solve(k, f, z),
+        Factor::Trig(f) => trig_solve(k, f, z),
+    }
+}
+
+/// The factors of the order-k power-moment reconstruction (k + 1 points of
+/// support): `None` where a pivot is not positive.
+fn power_factor(k: usize, mom: &Moments, b0: f32) -> Option<PowerFactor> {
     let n = k + 1;
     let bv = bias_vector(k);
     let alpha = bias(false, k);
@@ -428,6 +521,14 @@ fn power_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool
             l[i][j] = s / dj;
         }
     }
+    Some(PowerFactor { b, l, d })
+}
+
+/// Order-k power-moment reconstruction at `z` from its factors: `None`
+/// where the result is not finite.
+fn power_solve(k: usize, f: &PowerFactor, z: f32) -> Option<(f32, bool)> {
+    let n = k + 1;
+    let PowerFactor { b, l, d } = f;
     // Solve H c = (1, z, ..., z^k): the kernel polynomial's coefficients.
     let mut c = [C::ZERO; N];
     let mut p = 1.0f32;
@@ -467,9 +568,9 @@ fn power_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool
     a.is_finite().then_some((a, deg != k))
 }
 
-/// Order-k trigonometric-moment reconstruction: `None` where a pivot is not
-/// positive or the result is not finite.
-fn trig_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool)> {
+/// The factors of the order-k trigonometric-moment reconstruction: `None`
+/// where a pivot is not positive.
+fn trig_factor(k: usize, mom: &Moments, b0: f32) -> Option<TrigFactor> {
     let n = k + 1;
     let scale = 1.0 - bias(true, k);
     let mut b = [C::ZERO; N];
@@ -497,6 +598,14 @@ fn trig_fraction(k: usize, mom: &Moments, b0: f32, z: f32) -> Option<(f32, bool)
             l[i][j] = s.scale(1.0 / dj);
         }
     }
+    Some(TrigFactor { b, l, d })
+}
+
+/// Order-k trigonometric-moment reconstruction at `z` from its factors:
+/// `None` where the result is not finite.
+fn trig_solve(k: usize, f: &TrigFactor, z: f32) -> Option<(f32, bool)> {
+    let n = k + 1;
+    let TrigFactor { b, l, d } = f;
     let phase = (z + 1.0) * WRAP_PHASE_SCALE;
     let u = C::new(phase.cos(), phase.sin());
     let mut c = [C::ZERO; N];

@@ -20,8 +20,14 @@
 //!
 //! Storage per pixel: `b0` (3 f32) and the set's 2k moments, then the
 //! weighted sums (7 f32): `composite::mboit::cpu_bytes_per_pixel`; the
-//! scratch adds 32 bytes per fragment of the tile in hand, per worker, up
-//! to [`KEEP_MAX`] fragments (8 MiB), reused from tile to tile.
+//! scratch adds 36 bytes per fragment of the tile in hand (the fragment and
+//! its index in pass 2's grouping by pixel) and 4 per pixel, per worker, up
+//! to [`KEEP_MAX`] fragments (9 MiB), reused from tile to tile.
+//!
+//! Pass 2 runs pixel by pixel, each pixel's kept fragments in raster
+//! order: what the reconstruction needs from the moments alone (their LDL
+//! factors, `composite::mboit::Reconstruction`) is worked out once per
+//! pixel instead of once per fragment, the values bit for bit the same.
 
 use super::opaque::OpaqueTile;
 use super::setup::Prepared;
@@ -29,8 +35,8 @@ use super::shade::ShadeParams;
 use super::tiles::Tile;
 use super::TileOut;
 use crate::composite::mboit::{
-    add_moments, add_weighted, floats, moment_terms, resolve, transmittance, weighted_terms,
-    DepthWarp, Moments, Weighted,
+    add_moments, add_weighted, floats, moment_terms, resolve, transmittance, transmittance_at,
+    weighted_terms, DepthWarp, Moments, Reconstruction, Weighted,
 };
 use crate::fragment::Fragment;
 use crate::strategy::{Demand, MomentSet, Strategy};
@@ -50,9 +56,19 @@ struct Kept {
     opacity: [f32; 3],
 }
 
+/// A worker's scratch, reused from tile to tile: the kept fragments, and
+/// for pass 2 their indices grouped by pixel (`order`, where pixel `i`'s
+/// are `starts[i]..starts[i + 1]`).
+#[derive(Default)]
+struct Scratch {
+    kept: Vec<Kept>,
+    order: Vec<u32>,
+    starts: Vec<u32>,
+}
+
 thread_local! {
-    /// The worker's kept fragments, reused from tile to tile.
-    static KEPT: RefCell<Vec<Kept>> = const { RefCell::new(Vec::new()) };
+    /// The worker's scratch.
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
 }
 
 /// Composites one tile with the moment set `set`.
@@ -65,9 +81,9 @@ pub fn mboit_tile(
     set: MomentSet,
     warp: DepthWarp,
 ) -> TileOut {
-    KEPT.with(|kept| {
+    SCRATCH.with(|scratch| {
         mboit_tile_keeping(
-            &mut kept.borrow_mut(),
+            &mut scratch.borrow_mut(),
             KEEP_MAX,
             prep,
             tile,
@@ -80,11 +96,11 @@ pub fn mboit_tile(
     })
 }
 
-/// [`mboit_tile`], keeping up to `keep_max` fragments in `kept` between
-/// the passes.
+/// [`mboit_tile`], keeping up to `keep_max` fragments in the scratch
+/// between the passes.
 #[allow(clippy::too_many_arguments)]
 fn mboit_tile_keeping(
-    kept: &mut Vec<Kept>,
+    scratch: &mut Scratch,
     keep_max: usize,
     prep: &Prepared,
     tile: &Tile,
@@ -99,6 +115,11 @@ fn mboit_tile_keeping(
     let used = floats(set);
     let stride = 3 + used;
     let mut moments = vec![0.0f32; n * stride];
+    let Scratch {
+        kept,
+        order,
+        starts,
+    } = scratch;
     kept.clear();
     let mut overflow = false;
     opaque.for_each_shaded_in_front(prep, tile, list, params, |i, _, f| {
@@ -131,9 +152,44 @@ fn mboit_tile_keeping(
             weigh(i, warp.warp(f.depth), f.color, f.opacity)
         });
     } else {
+        // Pixel by pixel, each pixel's kept fragments in raster order (a
+        // stable counting sort of their indices): the same terms added in
+        // the same order as fragment by fragment, and the pixel's moments
+        // loaded and factored once for all of its fragments
+        // (`Reconstruction`: the same values as `transmittance`).
+        order.clear();
+        order.resize(kept.len(), 0);
+        starts.clear();
+        starts.resize(n + 1, 0);
         for k in kept.iter() {
-            weigh(k.pixel as usize, k.z, k.color, k.opacity);
+            starts[k.pixel as usize + 1] += 1;
         }
+        for i in 0..n {
+            starts[i + 1] += starts[i];
+        }
+        let mut next = starts.clone();
+        for (j, k) in kept.iter().enumerate() {
+            let o = &mut next[k.pixel as usize];
+            order[*o as usize] = j as u32;
+            *o += 1;
+        }
+        for i in 0..n {
+            let (a, b) = (starts[i] as usize, starts[i + 1] as usize);
+            if a == b {
+                continue;
+            }
+            let m = load(&moments[i * stride..(i + 1) * stride], used);
+            let rec = Reconstruction::new(set, &m);
+            for &j in &order[a..b] {
+                let k = &kept[j as usize];
+                let (t, guarded) = transmittance_at(set, &rec, &m, k.z);
+                add_weighted(
+                    &mut sums[i],
+                    &weighted_terms(t, k.color, k.opacity, guarded),
+                );
+            }
+        }
+        fragments += kept.len() as u64;
     }
     let (mut guarded, mut underflow) = (0u64, 0u64);
     let pixels = (0..n)
@@ -203,12 +259,20 @@ mod tests {
                 tiles += 1;
                 let warp = DepthWarp::new(0.1, 100.0);
                 for set in MomentSet::ALL {
-                    let mut kept = Vec::new();
+                    let mut scratch = Scratch::default();
                     let mut run = |cap: usize| {
                         let out = mboit_tile_keeping(
-                            &mut kept, cap, prep, tile, list, opaque, params, set, warp,
+                            &mut scratch,
+                            cap,
+                            prep,
+                            tile,
+                            list,
+                            opaque,
+                            params,
+                            set,
+                            warp,
                         );
-                        assert!(kept.len() <= cap, "the scratch past its bound");
+                        assert!(scratch.kept.len() <= cap, "the scratch past its bound");
                         let bits: Vec<[u32; 4]> =
                             out.pixels.iter().map(|p| p.map(f32::to_bits)).collect();
                         (
