@@ -259,20 +259,12 @@ mod tests {
                 tiles += 1;
                 let warp = DepthWarp::new(0.1, 100.0);
                 for set in MomentSet::ALL {
-                    let mut scratch = Scratch::default();
+                    let mut sc = Scratch::default();
                     let mut run = |cap: usize| {
                         let out = mboit_tile_keeping(
-                            &mut scratch,
-                            cap,
-                            prep,
-                            tile,
-                            list,
-                            opaque,
-                            params,
-                            set,
-                            warp,
+                            &mut sc, cap, prep, tile, list, opaque, params, set, warp,
                         );
-                        assert!(scratch.kept.len() <= cap, "the scratch past its bound");
+                        assert!(sc.kept.len() <= cap, "the scratch past its bound");
                         let bits: Vec<[u32; 4]> =
                             out.pixels.iter().map(|p| p.map(f32::to_bits)).collect();
                         (
