@@ -1120,6 +1120,95 @@ mod tests {
         );
     }
 
+    /// `roots` of a polynomial in ascending coefficients, at each degree
+    /// 1 to 4 and not monic (it divides by the leading coefficient and
+    /// picks the closed form by degree): 2 (x - 0.5) and its products with
+    /// (x + 2), (x - 1) and (x + 0.25), to the solvers' 1e-4 above.
+    #[test]
+    fn roots_of_each_degree_from_ascending_coefficients() {
+        let poly = |v: &[f32]| {
+            let mut c = [C::ZERO; N];
+            for (ci, &x) in c.iter_mut().zip(v) {
+                *ci = C::real(x);
+            }
+            c
+        };
+        for (k, coefficients, want) in [
+            (1, &[-1.0, 2.0][..], &[0.5][..]),
+            (2, &[-2.0, 3.0, 2.0][..], &[0.5, -2.0][..]),
+            (3, &[2.0, -5.0, 1.0, 2.0][..], &[0.5, -2.0, 1.0][..]),
+            (
+                4,
+                &[0.5, 0.75, -4.75, 1.5, 2.0][..],
+                &[0.5, -2.0, 1.0, -0.25][..],
+            ),
+        ] {
+            let got = roots(k, &poly(coefficients));
+            for w in want {
+                let best = got[..k]
+                    .iter()
+                    .map(|g| ((g.re - w).powi(2) + g.im.powi(2)).sqrt())
+                    .fold(f32::INFINITY, f32::min);
+                assert!(best < 1e-4, "degree {k}: root {w} not in {got:?}");
+            }
+        }
+    }
+
+    /// The kernel polynomial's degree drops while its leading coefficient
+    /// is at most `LEADING_EPSILON` of the largest in modulus (of all
+    /// k + 1), and never below 1.
+    #[test]
+    fn the_degree_drops_past_negligible_leading_coefficients_only() {
+        let poly = |v: &[f32]| {
+            let mut c = [C::ZERO; N];
+            for (ci, &x) in c.iter_mut().zip(v) {
+                *ci = C::real(x);
+            }
+            c
+        };
+        for (k, coefficients, want) in [
+            (3, &[1.0, 2.0, 3.0, 4.0][..], 3),
+            // 1e-6 is below 1e-5 of 3; 1e-4 is not.
+            (3, &[1.0, 2.0, 3.0, 1e-6][..], 2),
+            (3, &[1.0, 2.0, 3.0, 1e-4][..], 3),
+            // Two negligible coefficients, then 2.
+            (3, &[1.0, 2.0, 1e-7, 1e-7][..], 1),
+            // The largest is the one below the leading one.
+            (2, &[1e-3, 1.0, 1e-6][..], 1),
+            // 5e-4 is below 1e-5 of 100, though large against 1e-10.
+            (3, &[100.0, 0.0, 0.0, 5e-4][..], 1),
+            // Never below 1, not even for a zero polynomial.
+            (2, &[0.0, 0.0, 0.0][..], 1),
+            (4, &[1.0, 0.0, 0.0, 0.0, 0.0][..], 1),
+        ] {
+            assert_eq!(degree(k, &poly(coefficients)), want, "{coefficients:?}");
+        }
+    }
+
+    /// Trigonometric moments place a fragment 0.05 in front of a single
+    /// layer in front of it, and 0.05 behind it behind (the depth's point
+    /// on the circle is the moments' own, `(z + 1) WRAP_PHASE_SCALE`):
+    /// transmittance measured at least 0.9984 and within 0.0023 of 0.5;
+    /// the bounds 0.99 and 0.01 leave room for f32 and the bias, and a
+    /// point shifted by the wrapping zone's angle (0.1 in depth) reads 0.50
+    /// in front.
+    #[test]
+    fn trigonometric_moments_resolve_a_layer_to_a_twentieth() {
+        for set in [MomentSet::Trig2, MomentSet::Trig3, MomentSet::Trig4] {
+            let m = frags(set, &[(0.0, 0.5)]);
+            let (front, _) = transmittance(set, &m, -0.05);
+            let (back, _) = transmittance(set, &m, 0.05);
+            assert!(
+                front.iter().all(|&t| t >= 0.99),
+                "{set:?} in front: {front:?}"
+            );
+            assert!(
+                back.iter().all(|&t| (t - 0.5).abs() < 0.01),
+                "{set:?} behind: {back:?}"
+            );
+        }
+    }
+
     #[test]
     fn two_separated_layers_reconstruct_their_order() {
         // A layer at z = -0.5 and one at 0.5, absorbance 1 each: in front of
