@@ -1154,6 +1154,22 @@ mod tests {
         }
     }
 
+    /// The quadratic takes the larger root from the formula and the other
+    /// by Vieta, so widely separated roots keep their digits: x^2 - 1e4 x
+    /// + 1 has 1e4 and 1e-4 (the formula alone would give the small one as
+    /// a difference of two f32 values near 5000: 0). Relative error 1e-3.
+    #[test]
+    fn the_quadratic_keeps_widely_separated_roots() {
+        let r = quadratic(C::real(-1e4), C::real(1.0));
+        for w in [1e4f32, 1e-4] {
+            let best = r
+                .iter()
+                .map(|g| ((g.re - w).powi(2) + g.im.powi(2)).sqrt() / w)
+                .fold(f32::INFINITY, f32::min);
+            assert!(best < 1e-3, "root {w} not in {r:?}");
+        }
+    }
+
     /// The kernel polynomial's degree drops while its leading coefficient
     /// is at most `LEADING_EPSILON` of the largest in modulus (of all
     /// k + 1), and never below 1.
