@@ -868,6 +868,15 @@ impl C {
 mod tests {
     use super::*;
 
+    /// A polynomial of real ascending coefficients `v` (the rest zero).
+    fn poly(v: &[f32]) -> [C; N] {
+        let mut c = [C::ZERO; N];
+        for (ci, &x) in c.iter_mut().zip(v) {
+            *ci = C::real(x);
+        }
+        c
+    }
+
     fn frags(set: MomentSet, list: &[(f32, f32)]) -> Moments {
         let mut m = Moments::default();
         for &(z, a) in list {
@@ -1126,13 +1135,6 @@ mod tests {
     /// (x + 2), (x - 1) and (x + 0.25), to the solvers' 1e-4 above.
     #[test]
     fn roots_of_each_degree_from_ascending_coefficients() {
-        let poly = |v: &[f32]| {
-            let mut c = [C::ZERO; N];
-            for (ci, &x) in c.iter_mut().zip(v) {
-                *ci = C::real(x);
-            }
-            c
-        };
         for (k, coefficients, want) in [
             (1, &[-1.0, 2.0][..], &[0.5][..]),
             (2, &[-2.0, 3.0, 2.0][..], &[0.5, -2.0][..]),
@@ -1175,13 +1177,6 @@ mod tests {
     /// k + 1), and never below 1.
     #[test]
     fn the_degree_drops_past_negligible_leading_coefficients_only() {
-        let poly = |v: &[f32]| {
-            let mut c = [C::ZERO; N];
-            for (ci, &x) in c.iter_mut().zip(v) {
-                *ci = C::real(x);
-            }
-            c
-        };
         for (k, coefficients, want) in [
             (3, &[1.0, 2.0, 3.0, 4.0][..], 3),
             // 1e-6 is below 1e-5 of 3; 1e-4 is not.
