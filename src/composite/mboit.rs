@@ -1157,8 +1157,8 @@ mod tests {
     }
 
     /// The quadratic takes the larger root from the formula and the other
-    /// by Vieta, so widely separated roots keep their digits: x^2 - 1e4 x
-    /// + 1 has 1e4 and 1e-4 (the formula alone would give the small one as
+    /// by Vieta, so widely separated roots keep their digits: the roots
+    /// of x^2 - 1e4 x + 1 are 1e4 and 1e-4 (the formula alone would give the small one as
     /// a difference of two f32 values near 5000: 0). Relative error 1e-3.
     #[test]
     fn the_quadratic_keeps_widely_separated_roots() {

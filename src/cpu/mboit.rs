@@ -167,12 +167,15 @@ fn mboit_tile_keeping(
         for i in 0..n {
             starts[i + 1] += starts[i];
         }
-        let mut next = starts.clone();
+        // `starts[p]` walks pixel p's part and ends at the next pixel's
+        // start, so the starts are shifted back afterwards.
         for (j, k) in kept.iter().enumerate() {
-            let o = &mut next[k.pixel as usize];
+            let o = &mut starts[k.pixel as usize];
             order[*o as usize] = j as u32;
             *o += 1;
         }
+        starts.copy_within(0..n, 1);
+        starts[0] = 0;
         for i in 0..n {
             let (a, b) = (starts[i] as usize, starts[i + 1] as usize);
             if a == b {

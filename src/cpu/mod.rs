@@ -293,12 +293,12 @@ fn render_frame(scene: &Scene, opts: &RenderOptions) -> Result<Frame> {
     };
     // SAFETY: the first `n` slots of the spare capacity were split into
     // bands of `w * TILE` pixels (the last one shorter), zipped with the
-    // rows of `tiles::grid` (as many, asserted), and every band ran to its end (an error
-    // returned above, before this line, with the vector still empty):
-    // `band_is_covered` checked that its row's tiles lie side by side from
-    // x = 0 to `w - 1` over all of its pixel rows, and `write_tile_rows`
-    // wrote every pixel of each tile. So each of the `n` pixels was
-    // written. (`tx == 0` only where `w == 0`, so `n == 0`.)
+    // rows of `tiles::grid` (as many, asserted), and every band ran to its
+    // end (an error returned above, before this line, with the vector
+    // still empty): `band_is_covered` checked that its row's tiles lie side
+    // by side from x = 0 to `w - 1` over all of its pixel rows, and
+    // `write_tile_rows` wrote every pixel of each tile. So each of the `n`
+    // pixels was written. (`tx == 0` only where `w == 0`, so `n == 0`.)
     unsafe { pixels.set_len(n) };
     let mut frame = Frame::filled(0, 0, [0.0; 4]);
     (frame.width, frame.height, frame.pixels) = (w, h, pixels);
@@ -360,6 +360,16 @@ fn band_is_covered(row: &[Tile], w: u32, band_len: usize) -> bool {
     next_x == w && rows * w as usize == band_len
 }
 
+/// Tile `t`'s row-major `values` row by row, with where each row starts
+/// in the frame rows (of width `w`) from the tile's first row on.
+fn tile_rows<'v, T>(t: &Tile, w: u32, values: &'v [T]) -> impl Iterator<Item = (usize, &'v [T])> {
+    let (tw, x0) = (t.width() as usize, t.x0 as usize);
+    values
+        .chunks_exact(tw)
+        .enumerate()
+        .map(move |(r, row)| (r * w as usize + x0, row))
+}
+
 /// Writes tile `t`'s row-major `values` (`t.len()` of them) into `band`,
 /// the frame rows (of width `w`) from the tile's first row on: every pixel
 /// of the tile.
@@ -370,10 +380,8 @@ fn write_tile_rows(
     band: &mut [std::mem::MaybeUninit<[f32; 4]>],
 ) {
     assert_eq!(values.len(), t.len(), "a tile's pixels");
-    let tw = t.width() as usize;
-    for (r, row) in values.chunks_exact(tw).enumerate() {
-        let start = r * w as usize + t.x0 as usize;
-        for (d, &v) in band[start..start + tw].iter_mut().zip(row) {
+    for (start, row) in tile_rows(t, w, values) {
+        for (d, &v) in band[start..start + row.len()].iter_mut().zip(row) {
             d.write(v);
         }
     }
@@ -382,10 +390,8 @@ fn write_tile_rows(
 /// Copies tile `t`'s row-major `values` into `band`, the frame rows (of
 /// width `w`) from the tile's first row on.
 fn copy_tile_rows<T: Copy>(t: &Tile, w: u32, values: &[T], band: &mut [T]) {
-    let tw = t.width() as usize;
-    for (r, row) in values.chunks_exact(tw).enumerate() {
-        let start = r * w as usize + t.x0 as usize;
-        band[start..start + tw].copy_from_slice(row);
+    for (start, row) in tile_rows(t, w, values) {
+        band[start..start + row.len()].copy_from_slice(row);
     }
 }
 
