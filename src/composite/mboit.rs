@@ -1156,6 +1156,58 @@ mod tests {
         }
     }
 
+    /// The quartic solves through the resolvent cubic's root of largest
+    /// modulus: the others can be near zero (their product is q^2/8), where
+    /// f32's absolute error in them is a large relative one, and the
+    /// roots built on them are wrong. Measured with the smallest root
+    /// instead: errors of 0.06 to 1.2 on the real quartics below. With the
+    /// cubic's first root (the one of largest real part), 3.7e-3 on the
+    /// complex one: its depressed roots 0.001 +- i, -0.001 +- 0.5i pair
+    /// into sums 0.002, 1.5i and 0.5i, so its resolvent roots are 2e-6,
+    /// -1.125 and -0.125, and the first is the tiny one.
+    /// Roots of order 1, the monic coefficients formed in f64, then
+    /// rounded to f32: measured error below 1e-6 (8e-7 on the complex
+    /// one), held to 1e-5.
+    #[test]
+    fn the_quartic_keeps_its_digits_through_the_largest_resolvent_root() {
+        let real = |v: [f64; 4]| v.map(|re| (re, 0.0));
+        for want in [
+            real([0.25, 0.5, 0.75, 1.0]),
+            real([0.1, 0.2, 0.3, 0.4]),
+            real([0.1, 0.2, 0.30001, 0.4]),
+            real([-0.5, -0.25, 0.25, 0.5000001]),
+            real([-2.0, -1.0, 1.001, 1.999]),
+            real([-3.0, -1.0, 1.0, 3.0001]),
+            [(0.501, 1.0), (0.501, -1.0), (0.499, 0.5), (0.499, -0.5)],
+        ] {
+            // prod (x - w), ascending, in complex f64 (real for these).
+            let mut c = vec![(1.0f64, 0.0f64)];
+            for (wr, wi) in want {
+                let mut next = vec![(0.0, 0.0); c.len() + 1];
+                for (i, &(cr, ci)) in c.iter().enumerate() {
+                    next[i + 1].0 += cr;
+                    next[i + 1].1 += ci;
+                    next[i].0 -= wr * cr - wi * ci;
+                    next[i].1 -= wr * ci + wi * cr;
+                }
+                c = next;
+            }
+            assert!(c.iter().all(|v| v.1.abs() < 1e-12), "{c:?}");
+            let [a, b, cc, d] = [c[3], c[2], c[1], c[0]].map(|v| C::real(v.0 as f32));
+            let got = quartic(a, b, cc, d);
+            for (wr, wi) in want {
+                let best = got
+                    .iter()
+                    .map(|g| ((g.re as f64 - wr).powi(2) + (g.im as f64 - wi).powi(2)).sqrt())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    best < 1e-5,
+                    "{want:?}: root {wr}+{wi}i not in {got:?} ({best:e})"
+                );
+            }
+        }
+    }
+
     /// The quadratic takes the larger root from the formula and the other
     /// by Vieta, so widely separated roots keep their digits: the roots
     /// of x^2 - 1e4 x + 1 are 1e4 and 1e-4 (the formula alone would give the small one as
