@@ -525,21 +525,33 @@ mod tests {
     /// and not, over rectangles narrower and wider than a run (64, 65 and
     /// 200 columns, offset so that runs start mid-triangle). The scales
     /// put triangles either side of `LANE_EXTENT` (64 pixels: the `i32`
-    /// lanes below, `i64` above), and counts both.
+    /// lanes below, `i64` above), and counts both. Every other round the
+    /// vertices are at pixel centres, so that edges run through centres
+    /// and each edge index of each path has pixels where only its bias
+    /// keeps them out (counted: 185 to 511 each; with random vertices
+    /// there were none, and a bias added with the wrong sign to one edge
+    /// of the `i32` lanes went unseen).
     #[test]
     fn masked_runs_are_the_per_pixel_test() {
         let (w, h) = (230u32, 120u32);
         let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let mut cases = 0;
         let (mut narrow, mut wide) = (0, 0);
+        // Pixels on an edge that is not top-left, per edge index and per
+        // path: there `e == 0` and the bias alone keeps them out.
+        let mut on_edge = [[0; 3]; 2];
         for _ in 0..600 {
             let scale = [3.0, 40.0, 63.0, 66.0, 120.0, 260.0][cases % 6];
+            // Every other round of scales, the vertices at pixel centres,
+            // so that edges run through centres.
+            let centre = (cases / 6) % 2 == 1;
+            let at = |v: f32| if centre { v.floor() + 0.5 } else { v };
             let (cx, cy) = (next(w as f32), next(h as f32));
             let v: Vec<(i64, i64)> = (0..3)
                 .map(|_| {
                     (
-                        snap(cx + next(scale) - scale / 2.0),
-                        snap(cy + next(scale) - scale / 2.0),
+                        snap(at(cx + next(scale) - scale / 2.0)),
+                        snap(at(cy + next(scale) - scale / 2.0)),
                     )
                 })
                 .collect();
@@ -550,7 +562,8 @@ mod tests {
             };
             cases += 1;
             let extent = |v: [i32; 3]| v.iter().max().unwrap() - v.iter().min().unwrap();
-            if i64::from(extent(t.x).max(extent(t.y))) < LANE_EXTENT {
+            let path = usize::from(i64::from(extent(t.x).max(extent(t.y))) >= LANE_EXTENT);
+            if path == 0 {
                 narrow += 1;
             } else {
                 wide += 1;
@@ -569,6 +582,9 @@ mod tests {
                         let e = t.edges_at(x, y);
                         if t.inside(e) {
                             want.push((x, y, e));
+                        }
+                        for k in 0..3 {
+                            on_edge[path][k] += usize::from(e[k] == 0 && t.bias[k] < 0);
                         }
                     }
                 }
@@ -591,6 +607,10 @@ mod tests {
         }
         assert!(cases > 400, "{cases} triangles");
         assert!(narrow > 150 && wide > 150, "{narrow} narrow, {wide} wide");
+        assert!(
+            on_edge.iter().flatten().all(|&c| c > 20),
+            "pixels on edges that are not top-left, narrow and wide: {on_edge:?}"
+        );
     }
 
     /// `snap`'s rounding without a call is `round_ties_even`'s: every
