@@ -536,7 +536,8 @@ mod tests {
         let (w, h) = (230u32, 120u32);
         let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let mut cases = 0;
-        let (mut narrow, mut wide) = (0, 0);
+        // Triangles per path: the `i32` lanes (narrow), `i64` (wide).
+        let mut paths = [0; 2];
         // Pixels on an edge that is not top-left, per edge index and per
         // path: there `e == 0` and the bias alone keeps them out.
         let mut on_edge = [[0; 3]; 2];
@@ -563,11 +564,7 @@ mod tests {
             cases += 1;
             let extent = |v: [i32; 3]| v.iter().max().unwrap() - v.iter().min().unwrap();
             let path = usize::from(i64::from(extent(t.x).max(extent(t.y))) >= LANE_EXTENT);
-            if path == 0 {
-                narrow += 1;
-            } else {
-                wide += 1;
-            }
+            paths[path] += 1;
             for (rx0, ry0, rx1, ry1) in [
                 (0, 0, w - 1, h - 1),
                 (37, 5, 100, 90),
@@ -606,7 +603,7 @@ mod tests {
             }
         }
         assert!(cases > 400, "{cases} triangles");
-        assert!(narrow > 150 && wide > 150, "{narrow} narrow, {wide} wide");
+        assert!(paths.iter().all(|&c| c > 150), "narrow, wide: {paths:?}");
         assert!(
             on_edge.iter().flatten().all(|&c| c > 20),
             "pixels on edges that are not top-left, narrow and wide: {on_edge:?}"
