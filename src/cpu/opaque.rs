@@ -5,22 +5,22 @@
 
 use super::setup::{Prepared, SubTri};
 use super::shade::{
-    alpha_at, depth_at, shade, shade_lanes, Constant, ConstantColours, ShadeParams,
+    alpha_at, depth_at, depth_lanes, shade, shade_lanes, Constant, ConstantColours, ShadeParams,
 };
 use super::tiles::Tile;
 use crate::fragment::{sort_key, Fragment};
 use crate::shading::alpha_test;
 use crate::shading::lanes::LANES;
-use crate::shading::simd::Lanes;
+use crate::shading::simd::{Isa, Lanes};
 
 /// Up to [`LANES`] fragments of one screen triangle in front of the
 /// opaque surface, in raster order
 /// ([`OpaqueTile::for_each_batch_shaded_in_front`]).
 pub struct Batch<'a> {
-    /// Each fragment's pixel (its index in the tile) and sort key.
-    pub held: &'a [(usize, u64)],
+    /// Each fragment's pixel (its index in the tile).
+    pub pixels: &'a [usize],
     /// Each fragment's depth, in the lanes of the fragments (those past
-    /// `held.len()` hold what an earlier batch left: a full set of lanes,
+    /// `pixels.len()` hold what an earlier batch left: a full set of lanes,
     /// so that a consumer over lanes copies nothing, `cpu/wboit.rs`).
     pub depths: &'a Lanes,
     /// Their colours and opacities.
@@ -68,8 +68,8 @@ trait Sink {
     /// each as a batch of one, as soon as they are found (else they are
     /// batched too).
     const EACH: bool;
-    /// A batch.
-    fn batch(&mut self, b: &Batch);
+    /// A batch, with its fragments' sort keys.
+    fn batch(&mut self, b: &Batch, keys: &[u64]);
 }
 
 /// Fragments one at a time: `f(i, key, fragment)`.
@@ -78,20 +78,20 @@ struct Each<F>(F);
 impl<F: FnMut(usize, u64, &Fragment)> Sink for Each<F> {
     const EACH: bool = true;
     #[inline(always)]
-    fn batch(&mut self, b: &Batch) {
-        for (j, &(i, k)) in b.held.iter().enumerate() {
+    fn batch(&mut self, b: &Batch, keys: &[u64]) {
+        for (j, (&i, &k)) in b.pixels.iter().zip(keys).enumerate() {
             (self.0)(i, k, &b.fragment(j));
         }
     }
 }
 
-/// Fragments a batch at a time: `f(batch)`.
+/// Fragments a batch at a time: `f(batch)` (without their keys).
 struct Batches<F>(F);
 
 impl<F: FnMut(&Batch)> Sink for Batches<F> {
     const EACH: bool = false;
     #[inline(always)]
-    fn batch(&mut self, b: &Batch) {
+    fn batch(&mut self, b: &Batch, _: &[u64]) {
         (self.0)(b)
     }
 }
@@ -106,7 +106,7 @@ fn batch<'a>(
     params: ShadeParams,
     constant: Constant,
     at: &[(u32, u32)],
-    held: &'a [(usize, u64)],
+    pixels: &'a [usize],
     depths: &'a Lanes,
     out: &'a mut [Fragment; LANES],
 ) -> Batch<'a> {
@@ -123,7 +123,7 @@ fn batch<'a>(
         }
     };
     Batch {
-        held,
+        pixels,
         depths,
         shaded,
     }
@@ -186,7 +186,11 @@ impl OpaqueTile {
         params: ShadeParams,
         f: impl FnMut(&Batch),
     ) {
-        self.shaded_in_front(prep, tile, list, params, Batches(f));
+        if self.keys.iter().all(|&k| k == u64::MAX) {
+            self.batches_in_open_tile(prep, tile, list, params, f);
+        } else {
+            self.shaded_in_front(prep, tile, list, params, Batches(f));
+        }
     }
 
     /// The loop of both: fragments of constant colour handed on one at a
@@ -203,7 +207,8 @@ impl OpaqueTile {
         mut sink: S,
     ) {
         let mut at = [(0u32, 0u32); LANES];
-        let mut held = [(0usize, 0u64); LANES];
+        let mut pixels = [0usize; LANES];
+        let mut keys = [0u64; LANES];
         let mut depths = [0f32; LANES];
         let mut out = [Fragment::default(); LANES];
         let mut colours = ConstantColours::default();
@@ -221,39 +226,122 @@ impl OpaqueTile {
                     }
                     if let (true, Some((color, opacity))) = (S::EACH, constant) {
                         depths[0] = depth;
-                        sink.batch(&Batch {
-                            held: &[(i, k)],
+                        let b = Batch {
+                            pixels: &[i],
                             depths: &depths,
                             shaded: Shaded::Constant {
                                 color,
                                 opacity,
                                 prim: sub.prim,
                             },
-                        });
+                        };
+                        sink.batch(&b, &[k]);
                         return;
                     }
-                    held[n] = (i, k);
+                    pixels[n] = i;
+                    keys[n] = k;
                     depths[n] = depth;
                     at[n] = (x, y);
                     n += 1;
                     if n == LANES {
-                        sink.batch(&batch(
-                            prep, sub, params, constant, &at, &held, &depths, &mut out,
-                        ));
+                        let b = batch(prep, sub, params, constant, &at, &pixels, &depths, &mut out);
+                        sink.batch(&b, &keys);
                         n = 0;
                     }
                 });
             if n > 0 {
-                sink.batch(&batch(
+                let b = batch(
                     prep,
                     sub,
                     params,
                     constant,
                     &at[..n],
-                    &held[..n],
+                    &pixels[..n],
                     &depths,
                     &mut out,
-                ));
+                );
+                sink.batch(&b, &keys[..n]);
+            }
+        }
+    }
+
+    /// [`for_each_batch_shaded_in_front`](Self::for_each_batch_shaded_in_front)
+    /// where no opaque surface covers the tile, so that every fragment is
+    /// in front: the depth test goes, and with it the need for a
+    /// fragment's depth before its batch is full. A triangle within
+    /// [`LANE_EXTENT`](super::raster::LANE_EXTENT) keeps its fragments' edge values (they fit in
+    /// `i32` there) and works out the batch's depths over lanes
+    /// (`shade::depth_lanes`, `depth_at`'s bit for bit): `depth_at`'s
+    /// chain of conversions, one fragment at a time, was a sixth of a
+    /// 1024x1024 frame of `spheres64.gltf` under WBOIT. Wider ones take
+    /// `depth_at` per fragment.
+    #[inline(always)]
+    fn batches_in_open_tile(
+        &self,
+        prep: &Prepared,
+        tile: &Tile,
+        list: &[u32],
+        params: ShadeParams,
+        mut f: impl FnMut(&Batch),
+    ) {
+        let isa = Isa::detected();
+        let mut at = [(0u32, 0u32); LANES];
+        let mut pixels = [0usize; LANES];
+        let mut edges = [[0i32; LANES]; 3];
+        let mut depths = [0f32; LANES];
+        let mut out = [Fragment::default(); LANES];
+        let mut colours = ConstantColours::default();
+        for (j, &s) in list.iter().enumerate() {
+            if let Some(&ahead) = list.get(j + 4) {
+                prefetch(&prep.subs[ahead as usize]);
+            }
+            if let Some(&ahead) = list.get(j + 2) {
+                prefetch(prep.triangle(&prep.subs[ahead as usize]));
+            }
+            let sub = &prep.subs[s as usize];
+            let constant = colours.get(prep, sub, params);
+            let lanes = sub.tri.within_lane_extent();
+            // The batch of the first `n` fragments held.
+            macro_rules! flush {
+                ($n:expr) => {{
+                    let n = $n;
+                    if lanes {
+                        depths = depth_lanes(isa, sub, &edges);
+                    }
+                    f(&batch(
+                        prep,
+                        sub,
+                        params,
+                        constant,
+                        &at[..n],
+                        &pixels[..n],
+                        &depths,
+                        &mut out,
+                    ));
+                }};
+            }
+            let mut n = 0;
+            sub.tri
+                .raster(tile.x0, tile.y0, tile.x1, tile.y1, |x, y, e| {
+                    pixels[n] = tile.local(x, y);
+                    at[n] = (x, y);
+                    if lanes {
+                        // Exact: within `LANE_EXTENT` an edge value at a
+                        // covered pixel is below 2^30 in magnitude.
+                        for k in 0..3 {
+                            edges[k][n] = e[k] as i32;
+                        }
+                    } else {
+                        depths[n] = depth_at(sub, e);
+                    }
+                    n += 1;
+                    if n == LANES {
+                        flush!(LANES);
+                        n = 0;
+                    }
+                });
+            if n > 0 {
+                flush!(n);
             }
         }
     }
@@ -334,5 +422,110 @@ pub fn opaque_tile(
         keys,
         base,
         fragments,
+    }
+}
+
+/// Asks for the cache line holding the start of `v`.
+#[inline(always)]
+fn prefetch<T>(v: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads
+    // nothing and cannot fault (here the address is a reference's anyway).
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>((v as *const T).cast::<i8>());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::peel::tests::each_tile;
+
+    /// A batch, owned: its pixels, its fragments' depths and the bits of
+    /// every fragment.
+    type Owned = (Vec<usize>, Vec<u32>, Vec<[u32; 8]>);
+
+    fn own(b: &Batch) -> Owned {
+        let n = b.pixels.len();
+        let bits = |f: Fragment| {
+            let [r, g, bl] = f.color.map(f32::to_bits);
+            let [a, c, d] = f.opacity.map(f32::to_bits);
+            [r, g, bl, a, c, d, f.depth.to_bits(), f.prim]
+        };
+        (
+            b.pixels.to_vec(),
+            b.depths[..n].iter().map(|d| d.to_bits()).collect(),
+            (0..n).map(|j| bits(b.fragment(j))).collect(),
+        )
+    }
+
+    /// The batches of a tile without an opaque surface (depths over lanes
+    /// once a batch is full, `batches_in_open_tile`) are the batches of
+    /// the loop that works out each fragment's depth and tests it as it
+    /// comes (`shaded_in_front`), bit for bit: the same fragments in the
+    /// same batches, lit and unlit, on triangles within `LANE_EXTENT` and
+    /// wider, slanted in depth, clipped at the near plane.
+    #[test]
+    fn open_tiles_batch_as_the_depth_tested_loop() {
+        // [open tiles, their fragments within LANE_EXTENT, wider ones,
+        // fragments hidden in tiles the opaque surface covers in part]
+        let mut seen = [0usize; 4];
+        for (preset, w, h) in [
+            ("cyclic", 48, 40),
+            ("cyclic", 300, 200),
+            ("spheres:count=8", 96, 80),
+            ("far", 200, 120),
+            ("smoke:particles=60", 96, 64),
+            ("shading", 120, 90),
+            ("order", 128, 64),
+            ("hair:strands=300", 128, 128),
+            ("foliage:leaves=80", 128, 96),
+        ] {
+            each_tile(preset, w, h, |prep, tile, list, opaque, params| {
+                let mut want: Vec<Owned> = Vec::new();
+                opaque.shaded_in_front(
+                    prep,
+                    tile,
+                    list,
+                    params,
+                    Batches(|b: &Batch| want.push(own(b))),
+                );
+                let mut got: Vec<Owned> = Vec::new();
+                opaque
+                    .for_each_batch_shaded_in_front(prep, tile, list, params, |b| got.push(own(b)));
+                assert_eq!(
+                    got, want,
+                    "{preset} {w}x{h}, tile at {}, {}",
+                    tile.x0, tile.y0
+                );
+                let open = opaque.keys.iter().filter(|&&k| k == u64::MAX).count();
+                if open > 0 && open < tile.len() {
+                    let (mut in_front, mut all) = (0, 0);
+                    opaque.for_each_in_front(prep, tile, list, |_, _, _, _, _| in_front += 1);
+                    for &s in list {
+                        let t = &prep.subs[s as usize].tri;
+                        t.raster(tile.x0, tile.y0, tile.x1, tile.y1, |_, _, _| all += 1);
+                    }
+                    seen[3] += all - in_front;
+                }
+                if open == tile.len() {
+                    seen[0] += 1;
+                    for &s in list {
+                        let sub = &prep.subs[s as usize];
+                        let mut n = 0;
+                        sub.tri
+                            .raster(tile.x0, tile.y0, tile.x1, tile.y1, |_, _, _| n += 1);
+                        seen[if sub.tri.within_lane_extent() { 1 } else { 2 }] += n;
+                    }
+                }
+            });
+        }
+        // Both kinds of triangle in many open tiles (125 tiles, 13,176
+        // and 124,743 fragments when written).
+        assert!(
+            seen[0] > 100 && seen[1] > 10_000 && seen[2] > 10_000,
+            "{seen:?}"
+        );
     }
 }

@@ -141,6 +141,18 @@ impl ScreenTri {
         Some((t, order, front))
     }
 
+    /// Whether the triangle spans less than [`LANE_EXTENT`] in x and in y,
+    /// where its edge values at the pixels it covers (and a few beyond)
+    /// fit in `i32` lanes.
+    #[inline]
+    pub fn within_lane_extent(&self) -> bool {
+        let extent = |v: [i32; 3]| {
+            let v = v.map(i64::from);
+            v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2])
+        };
+        extent(self.x) < LANE_EXTENT && extent(self.y) < LANE_EXTENT
+    }
+
     /// A screen triangle that covers nothing (its bounds are empty).
     pub fn empty() -> ScreenTri {
         ScreenTri {
@@ -409,11 +421,7 @@ impl RowLanes {
     fn new(tri: &ScreenTri, step: [i64; 3], bias: [i64; 3]) -> RowLanes {
         #[cfg(target_arch = "x86_64")]
         let narrow = {
-            let extent = |v: [i32; 3]| {
-                let v = v.map(i64::from);
-                v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2])
-            };
-            (extent(tri.x) < LANE_EXTENT && extent(tri.y) < LANE_EXTENT).then(|| {
+            tri.within_lane_extent().then(|| {
                 use std::arch::x86_64::*;
                 // Exact in i32: each step is below 2^22 (a difference of
                 // two coordinates within 2^14, times 2^8), four of them

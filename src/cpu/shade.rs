@@ -69,6 +69,52 @@ pub fn depth_at(sub: &SubTri, e: [i64; 3]) -> f32 {
     (s.x * sub.z[0] + s.y * sub.z[1] + s.z * sub.z[2]).clamp(0.0, 1.0)
 }
 
+/// [`depth_at`] over lanes, bit for bit: lane `j`'s depth from the edge
+/// values `e[0][j]`, `e[1][j]`, `e[2][j]` of a triangle within
+/// [`LANE_EXTENT`](super::raster::LANE_EXTENT) (where they fit in `i32`),
+/// in `isa`'s registers (the baseline's where this CPU lacks `isa`).
+pub fn depth_lanes(isa: Isa, sub: &SubTri, e: &[[i32; LANES]; 3]) -> Lanes {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Avx2::new().is_some() => {
+            let w = Avx2::new().expect("checked");
+            // SAFETY: the token proves that the CPU runs AVX2, all that
+            // `depth_lanes_avx2`'s target feature requires; it touches no
+            // memory but through its safe arguments.
+            unsafe { depth_lanes_avx2(w, sub, e) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Sse2 | Isa::Avx2 if Sse2::new().is_some() => {
+            depth_wide(Sse2::new().expect("checked"), sub, e)
+        }
+        _ => depth_wide(Scalar, sub, e),
+    }
+}
+
+/// [`depth_wide`] compiled for AVX2.
+///
+/// # Safety
+/// None beyond the token's: it exists only where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn depth_lanes_avx2(w: Avx2, sub: &SubTri, e: &[[i32; LANES]; 3]) -> Lanes {
+    depth_wide(w, sub, e)
+}
+
+/// [`depth_at`]'s operations over `w`'s lanes: `ScreenTri::weights`
+/// (vertex 0 weighed by edge 1, vertex 1 by edge 2, vertex 2 by edge 0),
+/// then the same sum in the same order, then the clamp.
+#[inline(always)]
+fn depth_wide<W: Wide>(w: W, sub: &SubTri, e: &[[i32; LANES]; 3]) -> Lanes {
+    let inv = sub.tri.inv_area;
+    let s0 = F8::scale_i32(w, &e[1], inv);
+    let s1 = F8::scale_i32(w, &e[2], inv);
+    let s2 = F8::scale_i32(w, &e[0], inv);
+    let z = sub.z;
+    let d = s0 * F8::splat(w, z[0]) + s1 * F8::splat(w, z[1]) + s2 * F8::splat(w, z[2]);
+    d.clamp(0.0, 1.0).store()
+}
+
 /// The interpolated texture coordinate, its screen derivatives at the
 /// centre of pixel (x, y) (only for a textured material: they pick the mip
 /// level) and the vertex colour.

@@ -57,12 +57,12 @@ pub fn wboit_tile(
             Shaded::Constant { color, opacity, .. } => {
                 let (c, a) = (Vec3::from(color), Vec3::from(opacity));
                 let keep = Vec3::ONE - a;
-                for (&(i, _), &w) in b.held.iter().zip(w) {
+                for (&i, &w) in b.pixels.iter().zip(w) {
                     acc[i].add_parts(c, a, keep, w, p);
                 }
             }
             Shaded::Each(frags) => {
-                for ((&(i, _), &w), f) in b.held.iter().zip(w).zip(frags) {
+                for ((&i, &w), f) in b.pixels.iter().zip(w).zip(frags) {
                     acc[i].add(f, w, p);
                 }
             }
@@ -88,7 +88,7 @@ pub fn wboit_tile(
             Precision::F32 => add_all(&mut acc, b, &w, Precision::F32),
             Precision::F16 => add_all(&mut acc, b, &w, Precision::F16),
         }
-        fragments += b.held.len() as u64;
+        fragments += b.pixels.len() as u64;
     });
     let mut out = TileOut {
         pixels: Vec::with_capacity(n),

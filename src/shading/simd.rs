@@ -159,6 +159,11 @@ pub trait Wide: Copy + std::fmt::Debug {
     /// give bits that are unspecified but the same on every
     /// implementation for whole `n` in `[-2^31, 2^31)`.
     fn pow2i(self, n: Self::F) -> Self::F;
+    /// `(e as f64 * s) as f32` per lane: an `i32` converted to `f64`
+    /// (exactly), multiplied by `s` (rounded to `f64`), then rounded to
+    /// `f32` (nearest, ties to even; NaN scales are not used): `ScreenTri::weights`' arithmetic
+    /// on an edge value that fits in `i32`.
+    fn scale_i32(self, e: &[i32; WIDTH], s: f64) -> Self::F;
 
     /// `a.min(b)` as Rust compiles it for x86-64 (the mirror of
     /// [`Wide::max`]): `b` where `a` is NaN, else `b` where `b < a`, else
@@ -299,6 +304,10 @@ impl Wide for Scalar {
         // (outside it both give unspecified but finite-width bits; the
         // callers never pass such n).
         each(|i| f32::from_bits(((n[i] as i32).wrapping_add(127) as u32) << 23))
+    }
+    #[inline(always)]
+    fn scale_i32(self, e: &[i32; WIDTH], s: f64) -> Lanes {
+        each(|i| (f64::from(e[i]) * s) as f32)
     }
 }
 
@@ -479,6 +488,21 @@ mod x86 {
                 _mm_castsi128_ps(_mm_slli_epi32::<23>(e))
             })
         }
+        #[inline(always)]
+        fn scale_i32(self, e: &[i32; WIDTH], s: f64) -> Self::F {
+            // SAFETY: SSE2 is baseline; the unaligned loads read 4 + 4 of
+            // the array's 8 integers. `cvtpd2ps` rounds as MXCSR says,
+            // which Rust leaves at its default, nearest even (`as f32`).
+            unsafe {
+                let s = _mm_set1_pd(s);
+                let p = e.as_ptr().cast::<__m128i>();
+                [_mm_loadu_si128(p), _mm_loadu_si128(p.add(1))].map(|v| {
+                    let lo = _mm_cvtpd_ps(_mm_mul_pd(_mm_cvtepi32_pd(v), s));
+                    let hi = _mm_cvtepi32_pd(_mm_shuffle_epi32::<0b1110>(v));
+                    _mm_movelh_ps(lo, _mm_cvtpd_ps(_mm_mul_pd(hi, s)))
+                })
+            }
+        }
     }
 
     /// One AVX2 register. Made only by [`Avx2::new`], where the CPU has
@@ -620,6 +644,16 @@ mod x86 {
             ));
             avx!(_mm256_castsi256_ps(_mm256_slli_epi32::<23>(e)))
         }
+        #[inline(always)]
+        fn scale_i32(self, e: &[i32; WIDTH], s: f64) -> __m256 {
+            // (The unaligned loads read 4 + 4 of the array's 8 integers;
+            // the rounding is `Sse2::scale_i32`'s.)
+            let p = e.as_ptr().cast::<__m128i>();
+            let (lo, hi) = avx!((_mm_loadu_si128(p), _mm_loadu_si128(p.add(1))));
+            let s = avx!(_mm256_set1_pd(s));
+            let half = |v| avx!(_mm256_cvtpd_ps(_mm256_mul_pd(_mm256_cvtepi32_pd(v), s)));
+            avx!(_mm256_set_m128(half(hi), half(lo)))
+        }
     }
 }
 
@@ -653,6 +687,14 @@ impl<W: Wide> F8<W> {
     #[inline(always)]
     pub fn store(self) -> Lanes {
         self.w.store(self.v)
+    }
+    /// Per lane [`Wide::scale_i32`].
+    #[inline(always)]
+    pub fn scale_i32(w: W, e: &[i32; WIDTH], s: f64) -> Self {
+        F8 {
+            w,
+            v: w.scale_i32(e, s),
+        }
     }
     /// The implementation's token.
     #[inline(always)]
@@ -1027,5 +1069,78 @@ mod tests {
                 assert_eq!(masks(w), want, "avx2");
             }
         }
+    }
+
+    /// `scale_i32` is `(e as f64 * s) as f32` on every implementation,
+    /// bit for bit: integers at the ends of `i32` and near the powers of
+    /// two, scales whose products round, overflow `f32`, fall below its
+    /// normal range or are signed zeros.
+    #[test]
+    fn scale_i32_is_the_scalar_conversion() {
+        let ints = [
+            0,
+            1,
+            -1,
+            2,
+            3,
+            7,
+            -7,
+            1 << 24,
+            (1 << 24) + 1,
+            -(1 << 24) - 1,
+            (1 << 29) + (1 << 24),
+            i32::MAX,
+            i32::MIN,
+            i32::MIN + 1,
+            123_456_789,
+            -987_654_321,
+        ];
+        let scales = [
+            1.0,
+            1.0 / 3.0,
+            -1.0 / 7.0,
+            1e-12,
+            3.7e-9,
+            1e300,
+            1e-300,
+            1e-45,
+            0.0,
+            -0.0,
+        ];
+        fn all<W: Wide>(w: W, ints: &[i32], s: f64) -> Vec<u32> {
+            ints.chunks(WIDTH)
+                .flat_map(|c| {
+                    let mut e = [0; WIDTH];
+                    e.copy_from_slice(c);
+                    w.store(w.scale_i32(&e, s)).map(f32::to_bits)
+                })
+                .collect()
+        }
+        let mut checked = 0;
+        for &s in &scales {
+            let want: Vec<u32> = ints
+                .iter()
+                .map(|&e| ((e as f64) * s) as f32)
+                .map(f32::to_bits)
+                .collect();
+            assert_eq!(all(Scalar, &ints, s), want, "scalar, scale {s:e}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(w) = Sse2::new() {
+                    assert_eq!(all(w, &ints, s), want, "sse2, scale {s:e}");
+                    checked += 1;
+                }
+                if let Some(w) = Avx2::new() {
+                    assert_eq!(all(w, &ints, s), want, "avx2, scale {s:e}");
+                    checked += 1;
+                }
+            }
+        }
+        // Every wide implementation this CPU runs was held to it.
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            checked,
+            (1 + usize::from(Avx2::new().is_some())) * scales.len()
+        );
     }
 }
