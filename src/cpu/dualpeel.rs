@@ -330,8 +330,9 @@ mod tests {
     #[test]
     fn dual_peeling_is_the_sorted_candidates_from_both_ends() {
         let deep = dual_against_sorted(&CROWDED, 96, 80);
-        // Not vacuous: tiles deeper than one rasterization's passes.
-        assert!(deep > 10, "{deep}");
+        // Not vacuous: tiles deeper than one rasterization's passes (9 of
+        // the 24 tiles of 64x64 pixels when written).
+        assert!(deep > 4, "{deep}");
     }
 
     /// As above, on scenes whose triangles cross in depth (hair's strands,
@@ -344,13 +345,14 @@ mod tests {
     #[test]
     fn dual_peeling_of_crossing_geometry_is_the_sorted_candidates() {
         let deep = dual_against_sorted(&["hair", "smoke:particles=1000"], 128, 96);
-        assert!(deep > 10, "{deep}");
+        // 7 of 8 tiles when written.
+        assert!(deep > 4, "{deep}");
         // Small triangles (under `spans::WIDE` columns: the per-pixel
         // path) over pixels deeper than one rasterization's 8 layers: a
         // 6x6x6 grid of spheres, 12 layers deep (`deep` counts the tiles
         // with such pixels).
         let deep = dual_against_sorted(&["spheres:count=216,segments=16"], 160, 128);
-        assert!(deep > 10, "{deep}");
+        assert!(deep > 2, "{deep}");
     }
 
     /// Checks every tile of each preset at `w x h` against the sorted

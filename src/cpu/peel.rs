@@ -649,8 +649,9 @@ pub(crate) mod tests {
                 }
             });
         }
-        // Not vacuous: limits left layers over in many tiles.
-        assert!(cut > 50, "{cut}");
+        // Not vacuous: limits left layers over in many tiles (32 when
+        // written, with tiles of 64x64 pixels).
+        assert!(cut > 15, "{cut}");
     }
 
     /// Scenes whose tiles hold hundreds of triangles (the skip within a

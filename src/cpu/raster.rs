@@ -16,8 +16,13 @@ use glam::Vec3;
 pub const SUBPIXEL_BITS: u32 = 8;
 /// One pixel in fixed point.
 pub const ONE: i64 = 1 << SUBPIXEL_BITS;
-/// Tile edge in pixels.
-pub const TILE: u32 = 32;
+/// Tile edge in pixels. 64 rather than 32: a quarter of the tiles, so
+/// fewer (screen triangle, tile) pairs each paying the per-triangle set-up
+/// of `ScreenTri::raster`; warm 1024x1024 frames of `spheres64.gltf`
+/// took 0-7% less wall time for every strategy timed (the CPU's `wboit`,
+/// `abuffer`, `peel:4`, `dualpeel`, lit `spheres`; `mlab:4` and `mboit`
+/// unchanged), with the same peak resident size.
+pub const TILE: u32 = 64;
 
 /// Snaps a screen coordinate (pixels) to fixed point, to nearest with
 /// halves to even, rounded as llvmpipe rounds it (Vulkan leaves the
