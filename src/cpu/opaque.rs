@@ -482,8 +482,9 @@ mod tests {
     #[test]
     fn open_tiles_batch_as_the_depth_tested_loop() {
         // [open tiles, their fragments within LANE_EXTENT, wider ones,
-        // fragments hidden in tiles the opaque surface covers in part]
-        let mut seen = [0usize; 4];
+        // fragments hidden in tiles the opaque surface covers in part,
+        // and in tiles it covers whole]
+        let mut seen = [0usize; 5];
         for (preset, w, h) in [
             ("cyclic", 48, 40),
             ("cyclic", 300, 200),
@@ -494,6 +495,7 @@ mod tests {
             ("order", 128, 64),
             ("hair:strands=300", 128, 128),
             ("foliage:leaves=80", 128, 96),
+            ("order", 512, 256),
         ] {
             each_tile(preset, w, h, |prep, tile, list, opaque, params| {
                 let mut want: Vec<Owned> = Vec::new();
@@ -513,14 +515,14 @@ mod tests {
                     tile.x0, tile.y0
                 );
                 let open = opaque.keys.iter().filter(|&&k| k == u64::MAX).count();
-                if open > 0 && open < tile.len() {
+                if open < tile.len() {
                     let (mut in_front, mut all) = (0, 0);
                     opaque.for_each_in_front(prep, tile, list, |_, _, _, _, _| in_front += 1);
                     for &s in list {
                         let t = &prep.subs[s as usize].tri;
                         t.raster(tile.x0, tile.y0, tile.x1, tile.y1, |_, _, _| all += 1);
                     }
-                    seen[3] += all - in_front;
+                    seen[if open == 0 { 4 } else { 3 }] += all - in_front;
                 }
                 if open == tile.len() {
                     seen[0] += 1;
@@ -534,14 +536,15 @@ mod tests {
                 }
             });
         }
-        // Both kinds of triangle in many open tiles (38 tiles of 64x64
+        // Both kinds of triangle in many open tiles (46 tiles of 64x64
         // pixels, 13,176 and 124,743 fragments when written), and
         // fragments to hide where the opaque surface leaves part of a tile
-        // open (1,470).
+        // open (1,470) and where it covers the whole tile (1,690, in
+        // `order` at 512x256).
         assert!(
             seen[0] > 20 && seen[1] > 10_000 && seen[2] > 10_000,
             "{seen:?}"
         );
-        assert!(seen[3] > 1000, "{seen:?}");
+        assert!(seen[3] > 1000 && seen[4] > 800, "{seen:?}");
     }
 }
