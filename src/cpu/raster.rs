@@ -615,6 +615,44 @@ mod tests {
                 );
             }
         }
+        // Slivers: within `LANE_EXTENT` in one direction, thousands of
+        // pixels long in the other (a vertex far off screen), so that
+        // edge values at pixels on screen overflow `i32`: the `i32` lanes
+        // must not take them.
+        let mut overflowing = 0;
+        for round in 0..80 {
+            let (cx, cy) = (next(w as f32), next(h as f32));
+            let far = 3000.0 + next(3000.0);
+            let (dx, dy) = (next(40.0) - 20.0, next(40.0) - 20.0);
+            let v = if round % 2 == 0 {
+                [(cx, cy), (cx + dx, cy + 30.0), (cx + far, cy + dy)]
+            } else {
+                [(cx, cy), (cx + 30.0, cy + dy), (cx + dx, cy - far)]
+            };
+            let v = v.map(|(x, y)| (snap(x), snap(y)));
+            let Some((t, _, _)) =
+                ScreenTri::new([v[0].0, v[1].0, v[2].0], [v[0].1, v[1].1, v[2].1], w, h)
+            else {
+                continue;
+            };
+            let mut got = Vec::new();
+            t.raster(0, 0, w - 1, h - 1, |x, y, e| got.push((x, y, e)));
+            let mut want = Vec::new();
+            for y in t.y0..=t.y1 {
+                for x in t.x0..=t.x1 {
+                    let e = t.edges_at(x, y);
+                    if t.inside(e) {
+                        want.push((x, y, e));
+                        overflowing += usize::from(e.iter().any(|&e| i32::try_from(e).is_err()));
+                    }
+                }
+            }
+            assert_eq!(got, want, "sliver {t:?}");
+        }
+        assert!(
+            overflowing > 1000,
+            "{overflowing} covered pixels overflow i32"
+        );
         assert!(cases > 400, "{cases} triangles");
         assert!(paths.iter().all(|&c| c > 150), "narrow, wide: {paths:?}");
         assert!(
