@@ -272,10 +272,11 @@ impl OpaqueTile {
     /// fragment's depth before its batch is full. A triangle within
     /// [`LANE_EXTENT`](super::raster::LANE_EXTENT) keeps its fragments' edge values (they fit in
     /// `i32` there) and works out the batch's depths over lanes
-    /// (`shade::depth_lanes`, `depth_at`'s bit for bit): `depth_at`'s
-    /// chain of conversions, one fragment at a time, was a sixth of a
-    /// 1024x1024 frame of `spheres64.gltf` under WBOIT. Wider ones take
-    /// `depth_at` per fragment.
+    /// (`shade::depth_lanes`, `depth_at`'s bit for bit). Wider ones take
+    /// `depth_at` per fragment. On a 1024x1024 WBOIT frame of
+    /// `spheres64.gltf` this is 8% fewer instructions; the time saved was
+    /// within the noise in a quiet hour (the core already ran 3.4
+    /// instructions a cycle).
     #[inline(always)]
     fn batches_in_open_tile(
         &self,
@@ -426,8 +427,9 @@ pub fn opaque_tile(
 /// where `shaded`, for the set-up triangle of the one two after (its
 /// screen triangle asked for two entries before). A tile's list picks
 /// screen triangles far apart in memory, and without this the first
-/// touch of each waited on memory: the loop ran 4-9% fewer cycles with it
-/// (WBOIT, `spheres64.gltf`, 1024x1024).
+/// touch of each can wait on memory. Measured on WBOIT, `spheres64.gltf`,
+/// 1024x1024, one thread: 4-9% fewer cycles in a loaded hour, within the
+/// noise in a quiet one (`abuffer`: no change either way).
 #[inline(always)]
 fn prefetch_ahead(prep: &Prepared, list: &[u32], j: usize, shaded: bool) {
     if let Some(&ahead) = list.get(j + 4) {
